@@ -146,6 +146,24 @@ def test_distances_match_reference(request, name, kinds):
         np.testing.assert_allclose(d[k], reference_distances(robot, body, q[k]), rtol=0, atol=1e-9)
 
 
+@pytest.mark.parametrize("keep", [1.0, 0.1, 0.02])
+def test_one_shape_per_link_rows(talos, keep):
+    """One capsule per link (link pairs = shape pairs, the direct path), with all default pairs or
+    a random tenth / fiftieth of them, so that the round-pair rows are dense, split by gaps, or
+    single pairs: every distance equals coal's, and in_collision agrees with it."""
+    body = make_body(talos, ("capsule", "sphere"), scale=0.6)
+    rng = np.random.default_rng(5)
+    pairs = [p for p in body.pairs if rng.random() < keep]
+    body = dataclasses.replace(body, pairs=pairs)
+    checker = Checker(talos, body)
+    assert checker._direct
+    q = talos.random_configurations(70, seed=14)  # above the serial threshold: parallel path
+    d = checker.distances(q)
+    for k in (0, 69):
+        np.testing.assert_allclose(d[k], reference_distances(talos, body, q[k]), rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(checker.in_collision(q), (d < 0).any(axis=1))
+
+
 @pytest.mark.parametrize(("name", "kinds"), CASES)
 def test_batch_equals_single(request, name, kinds):
     robot = _robot(request, name)

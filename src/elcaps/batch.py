@@ -17,13 +17,25 @@ output is a few kilobytes per thread. Chunks are handed to the threads one at a 
 wraps the call in ``numba.parallel_chunksize(1)``), which balances uneven work (``in_collision``
 stops early) and a core that is busy with something else.
 
+Round pairs in :func:`config_distances` are computed by *rows*: the pairs of one shape ``a`` with a
+run of consecutive shapes ``b0 <= b < b0 + n`` (``n`` rounded up to a multiple of :data:`ROW_PAD`),
+so that the inner loop reads the world segments of ``b`` contiguously and runs in full SIMD
+iterations, without the per-pair gather that otherwise costs more than the distance itself. A run
+also covers the inactive shapes between two active ones when the gap is at most :data:`ROW_GAP`;
+those extra values are never read. :func:`config_in_collision` keeps the gather
+(:func:`round_block`), because it stops early in an order of its own; both compute each pair with
+the same operations on the same inputs, so their distances agree bit for bit.
+
 Per-shape arrays (S shapes):
 ``shape_joint (S,)`` compiled joint index (-1 = fixed to the world), ``shape_kind (S,)``,
-``shape_local (S, 16)`` packed params in the joint frame, ``seg_local (S, 8)``
-``[p0 (3), p1 - p0 (3), r_outer, r_inner]`` in the joint frame, ``need_world (S,)`` whether a
-general pair uses the shape's full packed params.
+``shape_local (S, 16)`` packed params in the joint frame, ``seg_local (S, 10)``
+``[p0 (3), p1 - p0 (3), r_outer, r_inner, |d|², 1/|d|² (0 for a point)]`` in the joint frame,
+``need_world (S,)`` whether a general pair uses the shape's full packed params. The world
+segments are stored by columns, ``seg (10, S + ROW_PAD)`` (padding columns are zero).
 Per shape pair (K pairs, round ones first): ``sp = (sp_a, sp_b, sp_pair (K,), static (5, K))`` with
-``static`` = r_outer_a + r_outer_b, |d_a|², |d_b|², 1/|d_a|², 1/|d_b|² (0 for points); ``n_round``.
+``static`` = r_outer_a + r_outer_b, |d_a|², |d_b|², 1/|d_a|², 1/|d_b|²; ``n_round``.
+Rows (:func:`plan_rows`): ``rows = (row_a, row_b0, row_len, row_off (G,), row_index (n_round,))``,
+uint64, ``row_index[k]`` the position of round pair ``k`` in the row buffer.
 """
 
 from __future__ import annotations
@@ -35,6 +47,9 @@ from .kinematics import joint_placements_one
 from .narrowphase.kernels import general_value_bounded, overlap_fast, paper_collide, signed_distance
 
 CHUNK = 64  # configurations per parallel work item
+ROW_PAD = 8  # a row's length is a multiple of this (SIMD width 4 x LLVM's interleave of 2)
+ROW_GAP = 8  # more inactive shapes than this between two active ones start a new row
+_U = nb.uint64  # row indices are unsigned: no negative-index wraparound in the SIMD loop
 
 
 # Fast-math flags of the vectorised round-pair loop: no NaN / inf / signed-zero assumptions only, so
@@ -75,11 +90,63 @@ def _inv(a):
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
 def segment_distance(seg, a, b):
-    """Distance between the axis segments of shapes ``a`` and ``b`` (rows of ``seg (S, 8)``)."""
-    la = seg[a, 3] * seg[a, 3] + seg[a, 4] * seg[a, 4] + seg[a, 5] * seg[a, 5]
-    lb = seg[b, 3] * seg[b, 3] + seg[b, 4] * seg[b, 4] + seg[b, 5] * seg[b, 5]
-    return _round_distance(seg[a, 0] - seg[b, 0], seg[a, 1] - seg[b, 1], seg[a, 2] - seg[b, 2],
-                           seg[a, 3], seg[a, 4], seg[a, 5], seg[b, 3], seg[b, 4], seg[b, 5], la, lb, _inv(la), _inv(lb))
+    """Distance between the axis segments of shapes ``a`` and ``b`` (columns of ``seg (10, S)``)."""
+    return _round_distance(seg[0, a] - seg[0, b], seg[1, a] - seg[1, b], seg[2, a] - seg[2, b],
+                           seg[3, a], seg[4, a], seg[5, a], seg[3, b], seg[4, b], seg[5, b],
+                           seg[8, a], seg[8, b], seg[9, a], seg[9, b])
+
+
+def plan_rows(sp_a: np.ndarray, sp_b: np.ndarray, n_round: int) -> tuple[np.ndarray, ...]:
+    """Rows of the round shape pairs ``k < n_round`` for :func:`round_rows` (see the module notes).
+
+    Returns ``(row_a, row_b0, row_len, row_off (G,), row_index (n_round,))``, uint64.
+    """
+    by_a: dict[int, list[int]] = {}
+    for k in range(n_round):
+        by_a.setdefault(int(sp_a[k]), []).append(int(sp_b[k]))
+    runs: list[tuple[int, int, int]] = []  # (a, b0, b_last)
+    for a, bs in by_a.items():
+        bs = sorted(set(bs))
+        start = end = bs[0]
+        for b in bs[1:]:
+            if b - end > ROW_GAP:
+                runs.append((a, start, end))
+                start = b
+            end = b
+        runs.append((a, start, end))
+    row_a, row_b0, row_len, row_off = [], [], [], []
+    where: dict[tuple[int, int], int] = {}
+    offset = 0
+    for a, b0, last in runs:
+        n = -(-(last - b0 + 1) // ROW_PAD) * ROW_PAD
+        row_a.append(a)
+        row_b0.append(b0)
+        row_len.append(n)
+        row_off.append(offset)
+        for b in range(b0, last + 1):
+            where[(a, b)] = offset + b - b0
+        offset += n
+    index = [where[(int(sp_a[k]), int(sp_b[k]))] for k in range(n_round)]
+    return tuple(np.array(x, dtype=np.uint64) for x in (row_a, row_b0, row_len, row_off, index))
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=_ROUND_FLAGS)
+def round_rows(seg, rows, buf):
+    """Signed distances of the round pairs by rows: ``buf[row_off[g] + j]`` is the pair
+    (``row_a[g]``, ``row_b0[g] + j``), ``j < row_len[g]``. The inner loop is SIMD-vectorised."""
+    row_a, row_b0, row_len, row_off, _ = rows
+    for g in range(row_a.shape[0]):
+        a = row_a[g]
+        b0 = row_b0[g]
+        o = row_off[g]
+        ax, ay, az = seg[0, a], seg[1, a], seg[2, a]
+        ux, uy, uz = seg[3, a], seg[4, a], seg[5, a]
+        ra, la, ila = seg[6, a], seg[8, a], seg[9, a]
+        for j in range(row_len[g]):
+            b = b0 + _U(j)
+            buf[o + _U(j)] = _round_distance(ax - seg[0, b], ay - seg[1, b], az - seg[2, b], ux, uy, uz,
+                                             seg[3, b], seg[4, b], seg[5, b], la, seg[8, b], ila,
+                                             seg[9, b]) - (ra + seg[6, b])
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath=_ROUND_FLAGS)
@@ -93,15 +160,15 @@ def round_block(seg, sp_a, sp_b, static, k0, k1, gather, dist):
     for k in range(k0, k1):
         a = sp_a[k]
         b = sp_b[k]
-        gather[0, k] = seg[a, 0] - seg[b, 0]
-        gather[1, k] = seg[a, 1] - seg[b, 1]
-        gather[2, k] = seg[a, 2] - seg[b, 2]
-        gather[3, k] = seg[a, 3]
-        gather[4, k] = seg[a, 4]
-        gather[5, k] = seg[a, 5]
-        gather[6, k] = seg[b, 3]
-        gather[7, k] = seg[b, 4]
-        gather[8, k] = seg[b, 5]
+        gather[0, k] = seg[0, a] - seg[0, b]
+        gather[1, k] = seg[1, a] - seg[1, b]
+        gather[2, k] = seg[2, a] - seg[2, b]
+        gather[3, k] = seg[3, a]
+        gather[4, k] = seg[4, a]
+        gather[5, k] = seg[5, a]
+        gather[6, k] = seg[3, b]
+        gather[7, k] = seg[4, b]
+        gather[8, k] = seg[5, b]
     for k in range(k0, k1):
         dist[k] = _round_distance(gather[0, k], gather[1, k], gather[2, k], gather[3, k], gather[4, k],
                                   gather[5, k], gather[6, k], gather[7, k], gather[8, k],
@@ -129,22 +196,21 @@ def world_shape(s, oMi, shape_joint, shape_local, world):
 
 @nb.njit(cache=True)
 def world_shapes(oMi, shape_joint, shape_local, seg_local, need_world, world, seg, lazy=False):
-    """World ``seg`` rows of every shape and world packed params of those that need them (none
-    with ``lazy``: the caller computes them with :func:`world_shape` when a pair needs them)."""
+    """World segment columns ``seg[0:6, s]`` of every shape (rows 6–9 do not move and are set by
+    :func:`_scratch`) and world packed params of those that need them (none with ``lazy``: the
+    caller computes them with :func:`world_shape` when a pair needs them)."""
     for s in range(shape_joint.shape[0]):
         j = shape_joint[s]
         if j < 0:
-            for k in range(8):
-                seg[s, k] = seg_local[s, k]
+            for k in range(6):
+                seg[k, s] = seg_local[s, k]
         else:
             x, y, z = seg_local[s, 0], seg_local[s, 1], seg_local[s, 2]
             u, v, w = seg_local[s, 3], seg_local[s, 4], seg_local[s, 5]
             for a in range(3):
                 m0, m1, m2 = oMi[j, 3 * a], oMi[j, 3 * a + 1], oMi[j, 3 * a + 2]
-                seg[s, a] = oMi[j, 9 + a] + m0 * x + m1 * y + m2 * z
-                seg[s, 3 + a] = m0 * u + m1 * v + m2 * w
-            seg[s, 6] = seg_local[s, 6]
-            seg[s, 7] = seg_local[s, 7]
+                seg[a, s] = oMi[j, 9 + a] + m0 * x + m1 * y + m2 * z
+                seg[3 + a, s] = m0 * u + m1 * v + m2 * w
         if need_world[s] and not lazy:
             world_shape(s, oMi, shape_joint, shape_local, world)
 
@@ -158,33 +224,37 @@ def _pose(q, i, kin, shapes, oMi, world, seg, lazy=False):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def config_distances(q, i, kin, shapes, sp, n_round, direct, cutoff, use_cutoff, scratch, out):
+def config_distances(q, i, kin, shapes, sp, rows, direct, cutoff, use_cutoff, scratch, out):
     """Link-pair signed distances ``out[i] (P,)`` for configuration ``q[i]`` (q: (N, nq)).
 
-    ``direct``: the round shape pairs are exactly the link pairs, in order (one shape per link),
-    so their distances are written straight into ``out[i]``.
+    Round pairs by rows (:func:`round_rows`). ``direct``: the round shape pairs are exactly the
+    link pairs, in order (one shape per link), so their distances are copied straight to ``out[i]``.
     With ``use_cutoff``, ``out = min(distance, cutoff)``. A general pair is not computed when its
     outer capsules are farther apart than ``cutoff`` or than the link pair's minimum so far.
     """
-    oMi, world, seg, gather, rdist = scratch
+    oMi, world, seg, _, rowbuf = scratch
     _pose(q, i, kin, shapes, oMi, world, seg)
     shape_kind = shapes[1]
-    sp_a, sp_b, sp_pair, static = sp
+    sp_a, sp_b, sp_pair, _ = sp
+    row_index = rows[4]
+    n_round = row_index.shape[0]
+    round_rows(seg, rows, rowbuf)
     if direct:
-        round_block(seg, sp_a, sp_b, static, 0, n_round, gather, out[i])
+        for k in range(n_round):
+            out[i, k] = rowbuf[row_index[k]]
     else:
         for p in range(out.shape[1]):
             out[i, p] = np.inf
-        round_block(seg, sp_a, sp_b, static, 0, n_round, gather, rdist)
         for k in range(n_round):
             p = sp_pair[k]
-            if rdist[k] < out[i, p]:
-                out[i, p] = rdist[k]
+            d = rowbuf[row_index[k]]
+            if d < out[i, p]:
+                out[i, p] = d
     for k in range(n_round, sp_a.shape[0]):
         a = sp_a[k]
         b = sp_b[k]
         p = sp_pair[k]
-        lower = segment_distance(seg, a, b) - seg[a, 6] - seg[b, 6]  # outer capsules
+        lower = segment_distance(seg, a, b) - seg[6, a] - seg[6, b]  # outer capsules
         bound = min(out[i, p], cutoff) if use_cutoff else out[i, p]
         if lower > bound:
             continue  # cannot lower this pair's minimum, or beyond the cutoff
@@ -232,9 +302,9 @@ def config_in_collision(q, i, kin, shapes, sp, n_round, paper, scratch):
         a = sp_a[k]
         b = sp_b[k]
         axis = segment_distance(seg, a, b)
-        if axis - seg[a, 6] - seg[b, 6] >= 0.0:
+        if axis - seg[6, a] - seg[6, b] >= 0.0:
             continue  # outer capsules apart
-        if axis - seg[a, 7] - seg[b, 7] < 0.0:
+        if axis - seg[7, a] - seg[7, b] < 0.0:
             return True  # inner capsules overlap
         if done[a] == 0.0:
             world_shape(a, oMi, shape_joint, shape_local, world)
@@ -248,30 +318,47 @@ def config_in_collision(q, i, kin, shapes, sp, n_round, paper, scratch):
 
 
 @nb.njit(cache=True)
-def _scratch(kin, shapes, n_round):
-    """Per-thread work arrays: joint placements, world shapes, round-pair gather and distances."""
+def _scratch(kin, shapes, n_round, n_buffer):
+    """Per-thread work arrays: joint placements, world shapes, world segment columns (their rows
+    6–9 set here, padding columns zero), round-pair gather, and round-pair distances
+    (``n_buffer`` of them: the rows' buffer, or one per round pair)."""
     nj = kin[0].shape[0]
-    ns = shapes[0].shape[0]
-    return (np.empty((max(nj, 1), 12)), np.zeros((ns, 16)), np.empty((ns, 8)),
-            np.empty((9, max(n_round, ns, 3))), np.empty(n_round))
+    seg_local = shapes[3]
+    ns = seg_local.shape[0]
+    seg = np.zeros((10, ns + ROW_PAD))
+    for s in range(ns):
+        for k in range(6, 10):
+            seg[k, s] = seg_local[s, k]
+    return (np.empty((max(nj, 1), 12)), np.zeros((ns, 16)), seg,
+            np.empty((9, max(n_round, ns, 3))), np.empty(n_buffer))
+
+
+@nb.njit(cache=True, inline="always")
+def _row_buffer_size(rows):
+    row_len, row_off = rows[2], rows[3]
+    g = row_len.shape[0]
+    n = np.int64(0)
+    if g > 0:
+        n = np.int64(row_off[g - 1]) + np.int64(row_len[g - 1])
+    return n
 
 
 @nb.njit(cache=True, parallel=True)
-def distances_batch(q, kin, shapes, sp, n_round, direct, cutoff, use_cutoff, out):
+def distances_batch(q, kin, shapes, sp, rows, direct, cutoff, use_cutoff, out):
     """``out (N, P)`` link-pair distances for ``q (N, nq)`` (parallel over chunks)."""
     n = q.shape[0]
     for c in nb.prange((n + CHUNK - 1) // CHUNK):
-        scratch = _scratch(kin, shapes, n_round)
+        scratch = _scratch(kin, shapes, 0, _row_buffer_size(rows))
         for k in range(c * CHUNK, min(n, (c + 1) * CHUNK)):
-            config_distances(q, k, kin, shapes, sp, n_round, direct, cutoff, use_cutoff, scratch, out)
+            config_distances(q, k, kin, shapes, sp, rows, direct, cutoff, use_cutoff, scratch, out)
 
 
 @nb.njit(cache=True)
-def distances_serial(q, kin, shapes, sp, n_round, direct, cutoff, use_cutoff, out):
+def distances_serial(q, kin, shapes, sp, rows, direct, cutoff, use_cutoff, out):
     """Same as :func:`distances_batch` on the calling thread (small batches, single calls)."""
-    scratch = _scratch(kin, shapes, n_round)
+    scratch = _scratch(kin, shapes, 0, _row_buffer_size(rows))
     for k in range(q.shape[0]):
-        config_distances(q, k, kin, shapes, sp, n_round, direct, cutoff, use_cutoff, scratch, out)
+        config_distances(q, k, kin, shapes, sp, rows, direct, cutoff, use_cutoff, scratch, out)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -279,7 +366,7 @@ def in_collision_batch(q, kin, shapes, sp, n_round, paper, out):
     """``out (N,)`` bools for ``q (N, nq)`` (parallel over chunks)."""
     n = q.shape[0]
     for c in nb.prange((n + CHUNK - 1) // CHUNK):
-        scratch = _scratch(kin, shapes, n_round)
+        scratch = _scratch(kin, shapes, n_round, n_round)
         for k in range(c * CHUNK, min(n, (c + 1) * CHUNK)):
             out[k] = config_in_collision(q, k, kin, shapes, sp, n_round, paper, scratch)
 
@@ -287,7 +374,7 @@ def in_collision_batch(q, kin, shapes, sp, n_round, paper, out):
 @nb.njit(cache=True)
 def in_collision_serial(q, kin, shapes, sp, n_round, paper, out):
     """Same as :func:`in_collision_batch` on the calling thread."""
-    scratch = _scratch(kin, shapes, n_round)
+    scratch = _scratch(kin, shapes, n_round, n_round)
     for k in range(q.shape[0]):
         out[k] = config_in_collision(q, k, kin, shapes, sp, n_round, paper, scratch)
 
@@ -299,7 +386,7 @@ def witnesses(q, kin, shapes, sp, n_pairs, dist, best_a, best_b, wa, wb, normal)
     Writes ``dist (P,)``, ``best_a, best_b (P,)`` shape indices, ``wa, wb, normal (P, 3)`` (world
     frame, unit normal from A to B).
     """
-    oMi, world, seg, _, _ = _scratch(kin, shapes, 0)
+    oMi, world, seg, _, _ = _scratch(kin, shapes, 0, 0)
     parent, code, idx_q, placement, axis = kin
     shape_joint, shape_kind, shape_local, seg_local, _ = shapes
     joint_placements_one(q.reshape(1, -1), 0, parent, code, idx_q, placement, axis, oMi)

@@ -81,13 +81,17 @@ class Checker:
         shape_joint = np.array([kin.index_of(j) for j in joints], dtype=np.int64)
         shape_kind = np.array(kinds, dtype=np.int64)
         shape_local = np.array(local, dtype=np.float64).reshape(-1, 16)
-        seg_local = np.zeros((len(kinds), 8))
+        seg_local = np.zeros((len(kinds), 10))  # see elcaps.batch
         for s, p in enumerate(shape_local):
             z = p[[5, 8, 11]]
             seg_local[s, 0:3] = p[0:3] - p[15] * z
             seg_local[s, 3:6] = 2 * p[15] * z
             seg_local[s, 6] = p[12:15].max()
             seg_local[s, 7] = p[12:15].min()
+        # what does not move: squared segment lengths and their inverses (0: a point)
+        len2 = (seg_local[:, 3:6] ** 2).sum(axis=1)
+        seg_local[:, 8] = len2
+        seg_local[:, 9] = np.where(len2 > 1e-30, 1.0 / np.where(len2 > 1e-30, len2, 1.0), 0.0)
 
         # Shape pairs: round (sphere/capsule x sphere/capsule) first, then general.
         by_link: dict[str, list[int]] = {}
@@ -111,13 +115,11 @@ class Checker:
         self._direct = len(general_pairs) == 0 and [p for _, _, p in round_pairs] == list(range(len(self.pairs)))
         self._kin = (kin.parent, kin.code, kin.idx_q, kin.placement, kin.axis)
         self._shapes = (shape_joint, shape_kind, shape_local, seg_local, need_world)
-        # what does not move: radius sums, squared segment lengths and their inverses (0: a point)
-        len2 = (seg_local[:, 3:6] ** 2).sum(axis=1)
-        inv2 = np.where(len2 > 1e-30, 1.0 / np.where(len2 > 1e-30, len2, 1.0), 0.0)
         sa, sb = sp[:, 0], sp[:, 1]
-        static = np.ascontiguousarray(np.array([seg_local[sa, 6] + seg_local[sb, 6], len2[sa], len2[sb],
-                                                inv2[sa], inv2[sb]]).reshape(5, -1))
+        static = np.ascontiguousarray(np.array([seg_local[sa, 6] + seg_local[sb, 6], seg_local[sa, 8],
+                                                seg_local[sb, 8], seg_local[sa, 9], seg_local[sb, 9]]).reshape(5, -1))
         self._sp = (np.ascontiguousarray(sa), np.ascontiguousarray(sb), np.ascontiguousarray(sp[:, 2]), static)
+        self._rows = batch.plan_rows(sa, sb, self._n_round)
         self._data = model.createData()
         # in_collision tests the pairs closest at the neutral configuration first (early stop)
         self._sp_collision = self._sp
@@ -164,7 +166,7 @@ class Checker:
         c = _check_cutoff(cutoff) if use_cutoff else 0.0
         Q = np.ascontiguousarray(Q)
         out = np.empty((Q.shape[0], self.n_pairs))
-        args = (Q, self._kin, self._shapes, self._sp, self._n_round, self._direct, c, use_cutoff, out)
+        args = (Q, self._kin, self._shapes, self._sp, self._rows, self._direct, c, use_cutoff, out)
         if Q.shape[0] <= SERIAL_MAX:
             batch.distances_serial(*args)
         else:

@@ -229,10 +229,13 @@ def config_distances(q, i, kin, shapes, sp, rows, direct, cutoff, use_cutoff, sc
 
     Round pairs by rows (:func:`round_rows`). ``direct``: the round shape pairs are exactly the
     link pairs, in order (one shape per link), so their distances are copied straight to ``out[i]``.
-    With ``use_cutoff``, ``out = min(distance, cutoff)``. A general pair is not computed when its
-    outer capsules are farther apart than ``cutoff`` or than the link pair's minimum so far.
+    With ``use_cutoff``, ``out = min(distance, cutoff)``. The general shape pairs of a link pair
+    are computed closest outer capsules first, and a shape pair is not computed when its outer
+    capsules are farther apart than ``cutoff`` or than the link pair's minimum so far (nor is its
+    exact distance when a cheaper lower bound already exceeds them: ``general_value_bounded``).
+    The result is the exact minimum whatever the order, so it does not depend on it.
     """
-    oMi, world, seg, _, rowbuf = scratch
+    oMi, world, seg, gather, rowbuf = scratch
     _pose(q, i, kin, shapes, oMi, world, seg)
     shape_kind = shapes[1]
     sp_a, sp_b, sp_pair, _ = sp
@@ -250,17 +253,44 @@ def config_distances(q, i, kin, shapes, sp, rows, direct, cutoff, use_cutoff, sc
             d = rowbuf[row_index[k]]
             if d < out[i, p]:
                 out[i, p] = d
-    for k in range(n_round, sp_a.shape[0]):
-        a = sp_a[k]
-        b = sp_b[k]
-        p = sp_pair[k]
-        lower = segment_distance(seg, a, b) - seg[6, a] - seg[6, b]  # outer capsules
-        bound = min(out[i, p], cutoff) if use_cutoff else out[i, p]
-        if lower > bound:
-            continue  # cannot lower this pair's minimum, or beyond the cutoff
-        d = general_value_bounded(shape_kind[a], world[a], shape_kind[b], world[b], bound)
-        if d < out[i, p]:
-            out[i, p] = d
+    lower = gather[0]
+    k1 = n_round
+    while k1 < sp_a.shape[0]:  # general shape pairs, one link pair (a contiguous run) at a time
+        k0 = k1
+        p = sp_pair[k0]
+        while k1 < sp_a.shape[0] and sp_pair[k1] == p:
+            a = sp_a[k1]
+            b = sp_b[k1]
+            lower[k1] = segment_distance(seg, a, b) - seg[6, a] - seg[6, b]  # outer capsules
+            k1 += 1
+        best = out[i, p]
+        if k1 - k0 == 1:  # one shape pair (one shape per link): no order to choose
+            bound = min(best, cutoff) if use_cutoff else best
+            if lower[k0] <= bound:
+                a = sp_a[k0]
+                b = sp_b[k0]
+                d = general_value_bounded(shape_kind[a], world[a], shape_kind[b], world[b], bound)
+                if d < best:
+                    best = d
+            out[i, p] = best
+            continue
+        while True:  # best first: the shape pair whose outer capsules are closest
+            kb = -1
+            m = np.inf
+            for k in range(k0, k1):
+                if lower[k] < m:
+                    m = lower[k]
+                    kb = k
+            bound = min(best, cutoff) if use_cutoff else best
+            if kb < 0 or m > bound:
+                break  # no other shape pair can lower this pair's minimum, or beyond the cutoff
+            lower[kb] = np.inf
+            a = sp_a[kb]
+            b = sp_b[kb]
+            d = general_value_bounded(shape_kind[a], world[a], shape_kind[b], world[b], bound)
+            if d < best:
+                best = d
+        out[i, p] = best
     if use_cutoff:
         for p in range(out.shape[1]):
             if out[i, p] > cutoff:
@@ -318,10 +348,11 @@ def config_in_collision(q, i, kin, shapes, sp, n_round, paper, scratch):
 
 
 @nb.njit(cache=True)
-def _scratch(kin, shapes, n_round, n_buffer):
+def _scratch(kin, shapes, n_gather, n_buffer):
     """Per-thread work arrays: joint placements, world shapes, world segment columns (their rows
-    6–9 set here, padding columns zero), round-pair gather, and round-pair distances
-    (``n_buffer`` of them: the rows' buffer, or one per round pair)."""
+    6–9 set here, padding columns zero), a (9, n_gather) gather (round pairs of in_collision; lower
+    bounds of the general pairs of distances), and round-pair distances (``n_buffer`` of them:
+    the rows' buffer, or one per round pair)."""
     nj = kin[0].shape[0]
     seg_local = shapes[3]
     ns = seg_local.shape[0]
@@ -330,7 +361,7 @@ def _scratch(kin, shapes, n_round, n_buffer):
         for k in range(6, 10):
             seg[k, s] = seg_local[s, k]
     return (np.empty((max(nj, 1), 12)), np.zeros((ns, 16)), seg,
-            np.empty((9, max(n_round, ns, 3))), np.empty(n_buffer))
+            np.empty((9, max(n_gather, ns, 3))), np.empty(n_buffer))
 
 
 @nb.njit(cache=True, inline="always")
@@ -348,7 +379,7 @@ def distances_batch(q, kin, shapes, sp, rows, direct, cutoff, use_cutoff, out):
     """``out (N, P)`` link-pair distances for ``q (N, nq)`` (parallel over chunks)."""
     n = q.shape[0]
     for c in nb.prange((n + CHUNK - 1) // CHUNK):
-        scratch = _scratch(kin, shapes, 0, _row_buffer_size(rows))
+        scratch = _scratch(kin, shapes, sp[0].shape[0], _row_buffer_size(rows))
         for k in range(c * CHUNK, min(n, (c + 1) * CHUNK)):
             config_distances(q, k, kin, shapes, sp, rows, direct, cutoff, use_cutoff, scratch, out)
 
@@ -356,7 +387,7 @@ def distances_batch(q, kin, shapes, sp, rows, direct, cutoff, use_cutoff, out):
 @nb.njit(cache=True)
 def distances_serial(q, kin, shapes, sp, rows, direct, cutoff, use_cutoff, out):
     """Same as :func:`distances_batch` on the calling thread (small batches, single calls)."""
-    scratch = _scratch(kin, shapes, 0, _row_buffer_size(rows))
+    scratch = _scratch(kin, shapes, sp[0].shape[0], _row_buffer_size(rows))
     for k in range(q.shape[0]):
         config_distances(q, k, kin, shapes, sp, rows, direct, cutoff, use_cutoff, scratch, out)
 

@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 
 from elcaps.narrowphase.kernels import _gjk_epa, overlap_fast, signed_distance
-from elcaps.narrowphase.newton import NEWTON_TOL, axis_start, newton_distance, separation_bound
-from test_narrowphase_support import random_shape
+from elcaps.narrowphase.newton import NEWTON_TOL, axis_start, newton_distance, newton_flat_caps, separation_bound
+from elcaps.shapes import EllipticalCapsule
+from test_narrowphase_support import random_rotation, random_shape
 
 KINDS = ("sphere", "capsule", "ellipsoid", "elliptical_capsule")
 CODE = {"sphere": 0, "capsule": 1, "ellipsoid": 2, "elliptical_capsule": 3}
@@ -53,6 +54,37 @@ def test_newton_equals_gjk_and_is_certified(kind_b, scale):
         d = signed_distance(ka, pa, kb, pb, np.empty(3), np.empty(3), np.empty(3))
         assert abs(d - r[1]) <= 2 * NEWTON_TOL
     assert certified >= 50  # the random pairs are mostly separated: Newton must certify most of them
+
+
+@pytest.mark.parametrize("kind_b", KINDS)
+def test_flat_caps_start(kind_b):
+    """Near-cylinders (cap height c from 1e-8 a to 0.01 a, as the fitter makes for boxes) with the
+    other shape in front of an end face: the start on the axis certifies, with GJK's value, and the
+    kernel's distance agrees with it whichever start certified first."""
+    rng = np.random.default_rng(40 + CODE[kind_b])
+    rescued = 0
+    for _ in range(120):
+        rot = random_rotation(rng)
+        a_, b_ = rng.uniform(0.03, 0.1, size=2)
+        h = rng.uniform(0.02, 0.15)
+        cap = EllipticalCapsule(np.zeros(3), rot, a_, b_, min(a_, b_) * 10 ** rng.uniform(-8, -2), 2 * h)
+        ka, pa = cap.packed()
+        lateral = rot[:, :2] @ (rng.uniform(-0.7, 0.7, size=2) * [a_, b_])
+        centre = rot[:, 2] * (h + rng.uniform(0.05, 0.3)) * rng.choice([-1, 1]) + lateral
+        other = random_shape(kind_b, rng, 0.03, center=centre)
+        kb, pb = other.packed()
+        ref = _gjk_value(ka, pa, kb, pb)
+        if ref <= 1e-6:
+            continue
+        r = newton_flat_caps(pa, pb)
+        if r[0]:
+            rescued += 1
+            assert abs(r[1] - ref) <= 1e-9
+            wa, wb = np.array(r[2:5]), np.array(r[5:8])
+            assert cap.contains(wa[None], 1e-9)[0] and other.contains(wb[None], 1e-9)[0]
+        d = signed_distance(ka, pa, kb, pb, np.empty(3), np.empty(3), np.empty(3))
+        assert abs(d - ref) <= 1e-9
+    assert rescued >= 110  # the start from the axes' closest points alone certifies about 8 %
 
 
 @pytest.mark.parametrize("kind_a", KINDS)

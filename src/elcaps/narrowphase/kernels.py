@@ -30,7 +30,7 @@ from numba import njit
 from .ellipse import closest_point_ellipsoid
 from .epa import epa
 from .gjk import gjk, gjk_overlap
-from .newton import axis_start, newton_distance, separation_bound
+from .newton import axis_start, newton_distance, newton_flat_caps, separation_bound
 from .paper import paper_details
 from .segment import any_perpendicular, point_segment_param, segment_segment_params
 
@@ -130,6 +130,8 @@ def newton_value(pa, pb):
     if not ok:
         return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     r = newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b)
+    if not r[0]:
+        r = newton_flat_caps(pa, pb)
     return r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7]
 
 
@@ -313,6 +315,9 @@ def general_value_bounded(kind_a, pa, kind_b, pb, bound) -> float:
                 if low > bound:
                     return low
             r = newton_distance(qa, qb, nx, ny, nz, sa, act_a, sb, act_b)
+            if r[0]:
+                return r[1]
+            r = newton_flat_caps(qa, qb)
             if r[0]:
                 return r[1]
             return _value_general(kind_a, _as_tuple(pa), kind_b, _as_tuple(pb), True)

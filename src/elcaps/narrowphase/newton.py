@@ -31,6 +31,7 @@ from .segment import segment_segment_params as _seg_params
 
 NEWTON_TOL = 1e-11
 NEWTON_MAX_ITER = 12
+FLAT_CAP = 0.02  # c / min(a, b) below which an end cap counts as flat (see newton_flat_caps)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -289,3 +290,29 @@ def axis_start(pa, pb):
     return (True, nx / nn, ny / nn, nz / nn, 2.0 * s - 1.0, 0.0 < s < 1.0, 1.0 - 2.0 * t,
             0.0 < t < 1.0)
 
+
+
+@njit(cache=True, error_model="numpy")
+def newton_flat_caps(pa, pb):
+    """:func:`newton_distance` started on the axis of each nearly flat-capped shape.
+
+    An elliptical capsule whose cap height ``c`` is much smaller than ``a, b`` (the fitter makes
+    such near-cylinders for box-like links) has a support function that bends within an angle of
+    about ``c / a`` of its axis: when the closest point lies on the end face, the optimal direction
+    is that close to the axis, and the start from the axes' closest points may not reach it
+    within :data:`NEWTON_MAX_ITER` iterations. Started on the axis (pointing from A towards B),
+    Newton converges. Tries A's axis, then B's; returns the first certified result, else the last
+    failure (``ok`` False), in the format of :func:`newton_distance`.
+    """
+    dx, dy, dz = pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]
+    r = (False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0)
+    for side in range(2):
+        p = pa if side == 0 else pb
+        if not (p[15] > 0.0 and p[14] < FLAT_CAP * min(p[12], p[13])):
+            continue
+        zx, zy, zz = p[5], p[8], p[11]
+        g = 1.0 if zx * dx + zy * dy + zz * dz >= 0.0 else -1.0
+        r = newton_distance(pa, pb, g * zx, g * zy, g * zz, 0.0, False, 0.0, False)
+        if r[0]:
+            return r
+    return r

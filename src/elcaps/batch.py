@@ -47,7 +47,7 @@ from .kinematics import joint_placements_one
 from .narrowphase.kernels import general_value_bounded, overlap_fast, paper_collide, signed_distance
 
 CHUNK = 64  # configurations per parallel work item
-ROW_PAD = 8  # a row's length is a multiple of this (SIMD width 4 x LLVM's interleave of 2)
+ROW_PAD = 8  # a row's length is a multiple of this: 8 doubles, one AVX-512 vector (two AVX2 ones)
 ROW_GAP = 8  # more inactive shapes than this between two active ones start a new row
 _U = nb.uint64  # row indices are unsigned: no negative-index wraparound in the SIMD loop
 

@@ -266,6 +266,9 @@ def _mujoco_loop(m, qpos: np.ndarray):
 
 
 # -- the benchmark ----------------------------------------------------------------------------------
+CUTOFF = 0.05  # m, the cutoff of the distances(cutoff=...) row: a typical collision-avoidance margin
+
+
 def _row(name: str, timing: tuple[float, float], n: int, reference: float | None, **extra) -> dict[str, Any]:
     wall, cpu = timing
     us = wall / n * 1e6
@@ -400,6 +403,8 @@ def run_benchmark(robot: Robot, capsules: BodyModel, shapes: BodyModel | None = 
         rd, rc = t_d[0] / len(slow) * 1e6, t_c[0] / len(q) * 1e6
         rows.append(_row(f"elcaps distances, {label}, batch of {len(slow)}", t_d, len(slow), rd))
         rows.append(_row(f"elcaps in_collision, {label}, batch of {len(q)}", t_c, len(q), rc))
+        t_cut = _best_time(lambda: other.distances(slow, cutoff=CUTOFF))
+        rows.append(_row(f"elcaps distances(cutoff={CUTOFF:g} m), {label}, batch of {len(slow)}", t_cut, len(slow), rd))
         gm = shapes_geometry_model(robot, shapes)
         run, _ = _pin_loop(robot, gm, slow, distances=True)
         rows.append(_row(f"coal {label} via Pinocchio, computeDistances", _best_time(run, repeat=1), len(slow), rd))

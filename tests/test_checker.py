@@ -191,6 +191,23 @@ def test_in_collision_agrees_with_distances(request, name, kinds):
     assert 0 < hit.sum() < len(q), "the sample should hold both free and colliding configurations"
 
 
+def test_in_collision_on_the_shipped_model(talos):
+    """The shipped refined Talos model (several elliptical capsules per link, no round pairs): the
+    early tests on the most often colliding pairs, with only their joints posed, and the full scan
+    give ``(distances < 0).any(axis=1)``; so does a pair set where nothing collides."""
+    from elcaps.robot_files import shipped_model_path
+    body = BodyModel.load(shipped_model_path("talos"))
+    checker = Checker(talos, body)
+    q = talos.random_configurations(300, seed=21)
+    d = checker.distances(q)
+    hit = checker.in_collision(q)
+    np.testing.assert_array_equal(hit, (d < 0).any(axis=1))
+    assert 0 < hit.sum() < len(q)
+    free = [p for p, m in zip(checker.pairs, d.min(axis=0), strict=True) if m > 0]
+    free_checker = Checker(talos, dataclasses.replace(body, pairs=free))
+    assert not free_checker.in_collision(q).any()
+
+
 def test_thread_count_does_not_change_results(talos):
     checker = Checker(talos, make_body(talos, KINDS, scale=0.5, extra_shape=True))
     q = talos.random_configurations(400, seed=14)

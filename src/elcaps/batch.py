@@ -195,11 +195,16 @@ def world_shape(s, oMi, shape_joint, shape_local, world):
 
 
 @nb.njit(cache=True)
-def world_shapes(oMi, shape_joint, shape_local, seg_local, need_world, world, seg, lazy=False):
+def world_shapes(oMi, shape_joint, shape_local, seg_local, need_world, world, seg, lazy=False, select=None,
+                 want=True):
     """World segment columns ``seg[0:6, s]`` of every shape (rows 6–9 do not move and are set by
     :func:`_scratch`) and world packed params of those that need them (none with ``lazy``: the
-    caller computes them with :func:`world_shape` when a pair needs them)."""
+    caller computes them with :func:`world_shape` when a pair needs them). With ``select`` (S,)
+    bool, only the shapes with ``select[s] == want``."""
     for s in range(shape_joint.shape[0]):
+        if select is not None:
+            if select[s] != want:
+                continue
         j = shape_joint[s]
         if j < 0:
             for k in range(6):
@@ -235,7 +240,7 @@ def config_distances(q, i, kin, shapes, sp, rows, direct, cutoff, use_cutoff, sc
     exact distance when a cheaper lower bound already exceeds them: ``general_value_bounded``).
     The result is the exact minimum whatever the order, so it does not depend on it.
     """
-    oMi, world, seg, gather, rowbuf = scratch
+    oMi, world, seg, gather, rowbuf, _ = scratch
     _pose(q, i, kin, shapes, oMi, world, seg)
     shape_kind = shapes[1]
     sp_a, sp_b, sp_pair, _ = sp
@@ -300,35 +305,17 @@ def config_distances(q, i, kin, shapes, sp, rows, direct, cutoff, use_cutoff, sc
 BLOCK = 64  # round pairs tested between two early-stop checks
 
 
-@nb.njit(cache=True, error_model="numpy")
-def config_in_collision(q, i, kin, shapes, sp, n_round, paper, scratch):
-    """Whether some shape pair overlaps (signed distance < 0) at ``q[i]``.
+FIRST_ROUND = 4  # round pairs tested first, before the poses of the other joints and shapes
+FIRST_GENERAL = 2  # general pairs tested first, likewise
 
-    Stops at the first overlap found (round pairs are checked by blocks of :data:`BLOCK`). The
-    round-pair distances are those of :func:`config_distances`, bit for bit.
-    """
-    oMi, world, seg, gather, rdist = scratch
-    _pose(q, i, kin, shapes, oMi, world, seg, not paper)
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _general_overlap(k0, k1, oMi, shapes, sp, seg, world, done):
+    """Whether some general shape pair ``k0 <= k < k1`` overlaps (cheapest test first); computes
+    shapes' world params lazily (``done[s]``)."""
     shape_joint, shape_kind, shape_local, _, _ = shapes
-    sp_a, sp_b, _, static = sp
-    if paper:
-        for k in range(sp_a.shape[0]):
-            a = sp_a[k]
-            b = sp_b[k]
-            hit, _d = paper_collide(shape_kind[a], world[a], shape_kind[b], world[b])
-            if hit:
-                return True
-        return False
-    for k0 in range(0, n_round, BLOCK):
-        k1 = min(k0 + BLOCK, n_round)
-        round_block(seg, sp_a, sp_b, static, k0, k1, gather, rdist)
-        for k in range(k0, k1):
-            if rdist[k] < 0.0:
-                return True
-    done = gather[2]  # world params computed for this configuration (lazily; round pairs done)
-    for s in range(shape_joint.shape[0]):
-        done[s] = 0.0
-    for k in range(n_round, sp_a.shape[0]):
+    sp_a, sp_b = sp[0], sp[1]
+    for k in range(k0, k1):
         a = sp_a[k]
         b = sp_b[k]
         axis = segment_distance(seg, a, b)
@@ -347,12 +334,80 @@ def config_in_collision(q, i, kin, shapes, sp, n_round, paper, scratch):
     return False
 
 
+@nb.njit(cache=True, error_model="numpy")
+def config_in_collision(q, i, kin, shapes, sp, n_round, paper, first, scratch):
+    """Whether some shape pair overlaps (signed distance < 0) at ``q[i]``.
+
+    Stops at the first overlap found. The pairs come in the checker's collision order (the most
+    often colliding first); the first :data:`FIRST_ROUND` round pairs and the first
+    :data:`FIRST_GENERAL` general pairs are tested before the poses of the other joints and shapes
+    are computed (the rest of the round pairs then go by blocks of :data:`BLOCK`).
+    ``first = (first_joint (J,), first_shape (S,))`` marks the joints and shapes those pairs need
+    (built once by the checker), so a configuration that collides there costs only their part of
+    the kinematics. The round-pair distances are those of
+    :func:`config_distances`, bit for bit.
+    """
+    oMi, world, seg, gather, rdist, done = scratch
+    parent, code, idx_q, placement, axis = kin
+    shape_joint, shape_kind, shape_local, seg_local, need_world = shapes
+    sp_a, sp_b, _, static = sp
+    if paper:
+        _pose(q, i, kin, shapes, oMi, world, seg)
+        for k in range(sp_a.shape[0]):
+            a = sp_a[k]
+            b = sp_b[k]
+            hit, _d = paper_collide(shape_kind[a], world[a], shape_kind[b], world[b])
+            if hit:
+                return True
+        return False
+    first_joint, first_shape = first
+    for s in range(shape_joint.shape[0]):
+        done[s] = 0.0  # world params of general shapes: computed when a pair needs them
+    joint_placements_one(q, i, parent, code, idx_q, placement, axis, oMi, first_joint, True)
+    world_shapes(oMi, shape_joint, shape_local, seg_local, need_world, world, seg, True, first_shape, True)
+    k1 = min(FIRST_ROUND, n_round)
+    round_block(seg, sp_a, sp_b, static, 0, k1, gather, rdist)
+    for k in range(k1):
+        if rdist[k] < 0.0:
+            return True
+    g1 = min(n_round + FIRST_GENERAL, sp_a.shape[0])
+    if _general_overlap(n_round, g1, oMi, shapes, sp, seg, world, done):
+        return True
+    joint_placements_one(q, i, parent, code, idx_q, placement, axis, oMi, first_joint, False)
+    world_shapes(oMi, shape_joint, shape_local, seg_local, need_world, world, seg, True, first_shape, False)
+    for k0 in range(FIRST_ROUND, n_round, BLOCK):
+        k1 = min(k0 + BLOCK, n_round)
+        round_block(seg, sp_a, sp_b, static, k0, k1, gather, rdist)
+        for k in range(k0, k1):
+            if rdist[k] < 0.0:
+                return True
+    return _general_overlap(g1, sp_a.shape[0], oMi, shapes, sp, seg, world, done)
+
+
+def first_poses(kin_parent: np.ndarray, shape_joint: np.ndarray, sp_a: np.ndarray, sp_b: np.ndarray,
+                n_round: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(first_joint (J,), first_shape (S,))`` bool: the joints (with their ancestors) and shapes
+    of the first :data:`FIRST_ROUND` round pairs and :data:`FIRST_GENERAL` general pairs of
+    :func:`config_in_collision`'s order."""
+    first_shape = np.zeros(len(shape_joint), dtype=np.bool_)
+    first_joint = np.zeros(len(kin_parent), dtype=np.bool_)
+    picks = list(range(min(FIRST_ROUND, n_round))) + list(range(n_round, min(n_round + FIRST_GENERAL, len(sp_a))))
+    for k in picks:
+        for s in (int(sp_a[k]), int(sp_b[k])):
+            first_shape[s] = True
+            j = int(shape_joint[s])
+            while j >= 0 and not first_joint[j]:
+                first_joint[j] = True
+                j = int(kin_parent[j])
+    return first_joint, first_shape
+
+
 @nb.njit(cache=True)
 def _scratch(kin, shapes, n_gather, n_buffer):
     """Per-thread work arrays: joint placements, world shapes, world segment columns (their rows
     6–9 set here, padding columns zero), a (9, n_gather) gather (round pairs of in_collision; lower
-    bounds of the general pairs of distances), and round-pair distances (``n_buffer`` of them:
-    the rows' buffer, or one per round pair)."""
+    bounds of the general pairs of distances), round-pair distances (``n_buffer`` of them: the
+    rows' buffer, or one per round pair), and per-shape flags (S,)."""
     nj = kin[0].shape[0]
     seg_local = shapes[3]
     ns = seg_local.shape[0]
@@ -361,7 +416,7 @@ def _scratch(kin, shapes, n_gather, n_buffer):
         for k in range(6, 10):
             seg[k, s] = seg_local[s, k]
     return (np.empty((max(nj, 1), 12)), np.zeros((ns, 16)), seg,
-            np.empty((9, max(n_gather, ns, 3))), np.empty(n_buffer))
+            np.empty((9, max(n_gather, ns, 3))), np.empty(n_buffer), np.zeros(ns))
 
 
 @nb.njit(cache=True, inline="always")
@@ -393,21 +448,21 @@ def distances_serial(q, kin, shapes, sp, rows, direct, cutoff, use_cutoff, out):
 
 
 @nb.njit(cache=True, parallel=True)
-def in_collision_batch(q, kin, shapes, sp, n_round, paper, out):
+def in_collision_batch(q, kin, shapes, sp, n_round, paper, first, out):
     """``out (N,)`` bools for ``q (N, nq)`` (parallel over chunks)."""
     n = q.shape[0]
     for c in nb.prange((n + CHUNK - 1) // CHUNK):
         scratch = _scratch(kin, shapes, n_round, n_round)
         for k in range(c * CHUNK, min(n, (c + 1) * CHUNK)):
-            out[k] = config_in_collision(q, k, kin, shapes, sp, n_round, paper, scratch)
+            out[k] = config_in_collision(q, k, kin, shapes, sp, n_round, paper, first, scratch)
 
 
 @nb.njit(cache=True)
-def in_collision_serial(q, kin, shapes, sp, n_round, paper, out):
+def in_collision_serial(q, kin, shapes, sp, n_round, paper, first, out):
     """Same as :func:`in_collision_batch` on the calling thread."""
     scratch = _scratch(kin, shapes, n_round, n_round)
     for k in range(q.shape[0]):
-        out[k] = config_in_collision(q, k, kin, shapes, sp, n_round, paper, scratch)
+        out[k] = config_in_collision(q, k, kin, shapes, sp, n_round, paper, first, scratch)
 
 
 @nb.njit(cache=True)
@@ -417,7 +472,7 @@ def witnesses(q, kin, shapes, sp, n_pairs, dist, best_a, best_b, wa, wb, normal)
     Writes ``dist (P,)``, ``best_a, best_b (P,)`` shape indices, ``wa, wb, normal (P, 3)`` (world
     frame, unit normal from A to B).
     """
-    oMi, world, seg, _, _ = _scratch(kin, shapes, 0, 0)
+    oMi, world, seg, _, _, _ = _scratch(kin, shapes, 0, 0)
     parent, code, idx_q, placement, axis = kin
     shape_joint, shape_kind, shape_local, seg_local, _ = shapes
     joint_placements_one(q.reshape(1, -1), 0, parent, code, idx_q, placement, axis, oMi)

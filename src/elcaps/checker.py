@@ -17,6 +17,8 @@ from .shapes import CAPSULE
 
 METHODS = ("exact", "paper")
 SERIAL_MAX = batch.CHUNK  # batches up to this size run on the calling thread
+ORDER_SAMPLES = 64  # random configurations that order the pairs of in_collision (most colliding first)
+ORDER_SEED = 20261212
 
 
 class Checker:
@@ -121,14 +123,21 @@ class Checker:
         self._sp = (np.ascontiguousarray(sa), np.ascontiguousarray(sb), np.ascontiguousarray(sp[:, 2]), static)
         self._rows = batch.plan_rows(sa, sb, self._n_round)
         self._data = model.createData()
-        # in_collision tests the pairs closest at the neutral configuration first (early stop)
+        # in_collision tests first the pairs that collide most often on random configurations, then
+        # those closest at the neutral configuration (early stop; and only the first pairs' poses
+        # are computed before the first tests)
         self._sp_collision = self._sp
         if self.n_pairs:
             near = self.distances(np.clip(robot.neutral(), robot.lower, robot.upper))[sp[:, 2]]
-            order = np.concatenate([np.argsort(near[:self._n_round], kind="stable"),
-                                    self._n_round + np.argsort(near[self._n_round:], kind="stable")])
+            sample = robot.random_configurations(ORDER_SAMPLES, seed=ORDER_SEED)
+            often = (self.distances(sample) < 0).mean(axis=0)[sp[:, 2]]
+            nr = self._n_round
+            order = np.concatenate([np.lexsort((near[:nr], -often[:nr])),
+                                    nr + np.lexsort((near[nr:], -often[nr:]))])
             sa, sb, spp, static = self._sp
             self._sp_collision = (sa[order], sb[order], spp[order], np.ascontiguousarray(static[:, order]))
+        self._first = batch.first_poses(kin.parent, shape_joint, self._sp_collision[0], self._sp_collision[1],
+                                        self._n_round)
 
     # -- properties ------------------------------------------------------------------------------
     @property
@@ -188,7 +197,8 @@ class Checker:
         Q, single = self.robot.check_configurations(q)
         Q = np.ascontiguousarray(Q)
         out = np.empty(Q.shape[0], dtype=np.bool_)
-        args = (Q, self._kin, self._shapes, self._sp_collision, self._n_round, self.method == "paper", out)
+        args = (Q, self._kin, self._shapes, self._sp_collision, self._n_round, self.method == "paper", self._first,
+                out)
         if Q.shape[0] <= SERIAL_MAX:
             batch.in_collision_serial(*args)
         else:

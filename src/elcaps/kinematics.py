@@ -243,7 +243,7 @@ def _joint_motion(c, q, k, i, ux, uy, uz):
 
 
 @nb.njit(cache=True)
-def joint_placements_one(q, k, parent, code, idx_q, placement, axis, out):
+def joint_placements_one(q, k, parent, code, idx_q, placement, axis, out, select=None, want=True):
     """World placements of the compiled joints for configuration ``q[k]`` (no allocation).
 
     Parameters
@@ -251,10 +251,15 @@ def joint_placements_one(q, k, parent, code, idx_q, placement, axis, out):
     q : (N, nq) configurations; k : the row to use.
     parent, code, idx_q : (J,) int64; placement : (J, 12); axis : (J, 3)  (see :class:`Kinematics`).
     out : (J, 12) written with ``[R row-major, t]`` per joint.
+    select : optional (J,) bool: only the joints with ``select[j] == want`` are computed (their
+        parents must be computed already or selected too).
 
     Rows are indexed, never sliced, so that the hot loop creates no array views.
     """
     for j in range(parent.shape[0]):
+        if select is not None:
+            if select[j] != want:
+                continue
         c = code[j]
         if c == RX or c == RY or c == RZ:
             # aligned revolute: the joint rotation mixes two columns of the placement rotation

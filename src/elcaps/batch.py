@@ -11,7 +11,8 @@ shape's world pose once, then the shape pairs. Shape pairs are stored sorted in 
   min(a, b, c), contained in the shape).
 
 A link pair's distance is the minimum over its shape pairs. Batches run ``prange`` over chunks of
-:data:`CHUNK` configurations, each chunk with its own scratch arrays, so that each configuration is
+:data:`CHUNK` configurations (fewer for small batches: :func:`chunk_size`), each chunk with its own
+scratch arrays, so that each configuration is
 computed by one thread with the same operations whatever the thread count, and memory beyond the
 output is a few kilobytes per thread. Chunks are handed to the threads one at a time (the caller
 wraps the call in ``numba.parallel_chunksize(1)``), which balances uneven work (``in_collision``
@@ -46,7 +47,14 @@ import numpy as np
 from .kinematics import joint_placements_one
 from .narrowphase.kernels import general_value_bounded, overlap_fast, paper_collide, signed_distance
 
-CHUNK = 64  # configurations per parallel work item
+CHUNK = 64  # configurations per parallel work item (at most; see chunk_size)
+
+
+def chunk_size(n: int, threads: int) -> int:
+    """Configurations per parallel work item for a batch of ``n``: :data:`CHUNK`, or fewer so that
+    every thread gets at least four chunks (a batch of 200 on 2 threads: 25, not 64, which would
+    leave one thread 128 configurations and the other 72). Results do not depend on it."""
+    return max(1, min(CHUNK, n // (4 * max(threads, 1))))
 ROW_PAD = 8  # a row's length is a multiple of this: 8 doubles, one AVX-512 vector (two AVX2 ones)
 ROW_GAP = 8  # more inactive shapes than this between two active ones start a new row
 _U = nb.uint64  # row indices are unsigned: no negative-index wraparound in the SIMD loop
@@ -430,12 +438,13 @@ def _row_buffer_size(rows):
 
 
 @nb.njit(cache=True, parallel=True)
-def distances_batch(q, kin, shapes, sp, rows, direct, cutoff, use_cutoff, out):
-    """``out (N, P)`` link-pair distances for ``q (N, nq)`` (parallel over chunks)."""
+def distances_batch(q, kin, shapes, sp, rows, direct, cutoff, use_cutoff, out, chunk=CHUNK):
+    """``out (N, P)`` link-pair distances for ``q (N, nq)`` (parallel over chunks of ``chunk``
+    configurations, see :func:`chunk_size`)."""
     n = q.shape[0]
-    for c in nb.prange((n + CHUNK - 1) // CHUNK):
+    for c in nb.prange((n + chunk - 1) // chunk):
         scratch = _scratch(kin, shapes, sp[0].shape[0], _row_buffer_size(rows))
-        for k in range(c * CHUNK, min(n, (c + 1) * CHUNK)):
+        for k in range(c * chunk, min(n, (c + 1) * chunk)):
             config_distances(q, k, kin, shapes, sp, rows, direct, cutoff, use_cutoff, scratch, out)
 
 
@@ -448,12 +457,12 @@ def distances_serial(q, kin, shapes, sp, rows, direct, cutoff, use_cutoff, out):
 
 
 @nb.njit(cache=True, parallel=True)
-def in_collision_batch(q, kin, shapes, sp, n_round, paper, first, out):
-    """``out (N,)`` bools for ``q (N, nq)`` (parallel over chunks)."""
+def in_collision_batch(q, kin, shapes, sp, n_round, paper, first, out, chunk=CHUNK):
+    """``out (N,)`` bools for ``q (N, nq)`` (parallel over chunks of ``chunk`` configurations)."""
     n = q.shape[0]
-    for c in nb.prange((n + CHUNK - 1) // CHUNK):
+    for c in nb.prange((n + chunk - 1) // chunk):
         scratch = _scratch(kin, shapes, n_round, n_round)
-        for k in range(c * CHUNK, min(n, (c + 1) * CHUNK)):
+        for k in range(c * chunk, min(n, (c + 1) * chunk)):
             out[k] = config_in_collision(q, k, kin, shapes, sp, n_round, paper, first, scratch)
 
 

@@ -180,7 +180,7 @@ class Checker:
             batch.distances_serial(*args)
         else:
             with numba.parallel_chunksize(1):  # chunks of configurations handed out one at a time
-                batch.distances_batch(*args)
+                batch.distances_batch(*args, batch.chunk_size(Q.shape[0], numba.get_num_threads()))
         return out[0] if single else out
 
     def in_collision(self, q: np.ndarray) -> bool | np.ndarray:
@@ -203,7 +203,7 @@ class Checker:
             batch.in_collision_serial(*args)
         else:
             with numba.parallel_chunksize(1):
-                batch.in_collision_batch(*args)
+                batch.in_collision_batch(*args, batch.chunk_size(Q.shape[0], numba.get_num_threads()))
         return bool(out[0]) if single else out
 
     def min_distance(self, q: np.ndarray) -> float | np.ndarray:

@@ -14,7 +14,7 @@ A link pair's distance is the minimum over its shape pairs. Batches run ``prange
 :data:`CHUNK` configurations (fewer for small batches: :func:`chunk_size`), each chunk with its own
 scratch arrays, so that each configuration is
 computed by one thread with the same operations whatever the thread count, and memory beyond the
-output is a few kilobytes per thread. Chunks are handed to the threads one at a time (the caller
+output is a few tens of kilobytes per chunk. Chunks are handed to the threads one at a time (the caller
 wraps the call in ``numba.parallel_chunksize(1)``), which balances uneven work (``in_collision``
 stops early) and a core that is busy with something else.
 
@@ -24,8 +24,10 @@ so that the inner loop reads the world segments of ``b`` contiguously and runs i
 iterations, without the per-pair gather that otherwise costs more than the distance itself. A run
 also covers the inactive shapes between two active ones when the gap is at most :data:`ROW_GAP`;
 those extra values are never read. :func:`config_in_collision` keeps the gather
-(:func:`round_block`), because it stops early in an order of its own; both compute each pair with
-the same operations on the same inputs, so their distances agree bit for bit.
+(:func:`round_block`), because it stops early in an order of its own (the most often colliding
+pairs first, with only their joints posed before they are tested: :func:`first_poses`); both
+compute each pair with the same operations on the same inputs, so their distances agree bit for
+bit.
 
 Per-shape arrays (S shapes):
 ``shape_joint (S,)`` compiled joint index (-1 = fixed to the world), ``shape_kind (S,)``,
@@ -48,6 +50,9 @@ from .kinematics import joint_placements_one
 from .narrowphase.kernels import general_value_bounded, overlap_fast, paper_collide, signed_distance
 
 CHUNK = 64  # configurations per parallel work item (at most; see chunk_size)
+ROW_PAD = 8  # a row's length is a multiple of this: 8 doubles, one AVX-512 vector (two AVX2 ones)
+ROW_GAP = 8  # more inactive shapes than this between two active ones start a new row
+_U = nb.uint64  # row indices are unsigned: no negative-index wraparound in the SIMD loop
 
 
 def chunk_size(n: int, threads: int) -> int:
@@ -55,9 +60,6 @@ def chunk_size(n: int, threads: int) -> int:
     every thread gets at least four chunks (a batch of 200 on 2 threads: 25, not 64, which would
     leave one thread 128 configurations and the other 72). Results do not depend on it."""
     return max(1, min(CHUNK, n // (4 * max(threads, 1))))
-ROW_PAD = 8  # a row's length is a multiple of this: 8 doubles, one AVX-512 vector (two AVX2 ones)
-ROW_GAP = 8  # more inactive shapes than this between two active ones start a new row
-_U = nb.uint64  # row indices are unsigned: no negative-index wraparound in the SIMD loop
 
 
 # Fast-math flags of the vectorised round-pair loop: no NaN / inf / signed-zero assumptions only, so

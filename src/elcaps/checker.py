@@ -48,6 +48,9 @@ class Checker:
     A link pair's distance is the minimum over the shape pairs of its two links. Every method
     takes one configuration ``(nq,)`` or a batch ``(N, nq)``; batches run on all cores (numba
     ``prange`` over chunks of configurations) and give exactly the results of single calls.
+    Construction computes the distances at the neutral configuration and on
+    :data:`ORDER_SAMPLES` random ones (seed :data:`ORDER_SEED`): :meth:`in_collision` tests the
+    pairs that collide most often first (the result does not depend on the order).
     """
 
     def __init__(self, robot: Robot, body: BodyModel, method: str = "exact") -> None:

@@ -94,11 +94,6 @@ def _round_distance(rx, ry, rz, dx, dy, dz, ex, ey, ez, a, e, inv_a, inv_e):
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
-def _inv(a):
-    return 1.0 / a if a > 1e-30 else 0.0
-
-
-@nb.njit(cache=True, inline="always", error_model="numpy")
 def segment_distance(seg, a, b):
     """Distance between the axis segments of shapes ``a`` and ``b`` (columns of ``seg (10, S)``)."""
     return _round_distance(seg[0, a] - seg[0, b], seg[1, a] - seg[1, b], seg[2, a] - seg[2, b],
@@ -250,7 +245,7 @@ def config_distances(q, i, kin, shapes, sp, rows, direct, cutoff, use_cutoff, sc
     exact distance when a cheaper lower bound already exceeds them: ``general_value_bounded``).
     The result is the exact minimum whatever the order, so it does not depend on it.
     """
-    oMi, world, seg, gather, rowbuf, _ = scratch
+    oMi, world, seg, _, rowbuf, _ = scratch
     _pose(q, i, kin, shapes, oMi, world, seg)
     shape_kind = shapes[1]
     sp_a, sp_b, sp_pair, _ = sp
@@ -268,7 +263,7 @@ def config_distances(q, i, kin, shapes, sp, rows, direct, cutoff, use_cutoff, sc
             d = rowbuf[row_index[k]]
             if d < out[i, p]:
                 out[i, p] = d
-    lower = gather[0]
+    lower = rowbuf  # (the round pairs' values are in out[i] by now)
     k1 = n_round
     while k1 < sp_a.shape[0]:  # general shape pairs, one link pair (a contiguous run) at a time
         k0 = k1
@@ -415,9 +410,9 @@ def first_poses(kin_parent: np.ndarray, shape_joint: np.ndarray, sp_a: np.ndarra
 @nb.njit(cache=True)
 def _scratch(kin, shapes, n_gather, n_buffer):
     """Per-thread work arrays: joint placements, world shapes, world segment columns (their rows
-    6–9 set here, padding columns zero), a (9, n_gather) gather (round pairs of in_collision; lower
-    bounds of the general pairs of distances), round-pair distances (``n_buffer`` of them: the
-    rows' buffer, or one per round pair), and per-shape flags (S,)."""
+    6–9 set here, padding columns zero), a (9, n_gather) gather (the round pairs of in_collision),
+    a buffer of ``n_buffer`` values (distances: the rows' values, then the general pairs' lower
+    bounds; in_collision: one per round pair), and per-shape flags (S,)."""
     nj = kin[0].shape[0]
     seg_local = shapes[3]
     ns = seg_local.shape[0]
@@ -445,7 +440,7 @@ def distances_batch(q, kin, shapes, sp, rows, direct, cutoff, use_cutoff, out, c
     configurations, see :func:`chunk_size`)."""
     n = q.shape[0]
     for c in nb.prange((n + chunk - 1) // chunk):
-        scratch = _scratch(kin, shapes, sp[0].shape[0], _row_buffer_size(rows))
+        scratch = _scratch(kin, shapes, 0, max(_row_buffer_size(rows), sp[0].shape[0]))
         for k in range(c * chunk, min(n, (c + 1) * chunk)):
             config_distances(q, k, kin, shapes, sp, rows, direct, cutoff, use_cutoff, scratch, out)
 
@@ -453,7 +448,7 @@ def distances_batch(q, kin, shapes, sp, rows, direct, cutoff, use_cutoff, out, c
 @nb.njit(cache=True)
 def distances_serial(q, kin, shapes, sp, rows, direct, cutoff, use_cutoff, out):
     """Same as :func:`distances_batch` on the calling thread (small batches, single calls)."""
-    scratch = _scratch(kin, shapes, sp[0].shape[0], _row_buffer_size(rows))
+    scratch = _scratch(kin, shapes, 0, max(_row_buffer_size(rows), sp[0].shape[0]))
     for k in range(q.shape[0]):
         config_distances(q, k, kin, shapes, sp, rows, direct, cutoff, use_cutoff, scratch, out)
 

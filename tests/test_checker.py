@@ -354,7 +354,10 @@ def test_unsupported_joint_at_construction(fixture_robot):
 def _run_cli(argv, capsys):
     from elcaps.cli.main import main
 
-    status = main(argv)
+    try:
+        status = main(argv)
+    except SystemExit as exc:  # argparse's errors (one line, status 2)
+        status = exc.code
     out = capsys.readouterr()
     return status, out.out, out.err
 
@@ -380,9 +383,14 @@ def test_cli_check_json(panda, tmp_path, capsys):
     np.testing.assert_allclose(json.loads(out)["distances"], checker.distances(q[1:2]), rtol=0, atol=0)
     status, out, _ = _run_cli(["check", "panda", "--model", str(path), f"--q={q1}"], capsys)
     assert status == 0 and "closest_pair" in out
+    status, out, _ = _run_cli(["check", "panda", "--model", str(path), "--random", "4", "--seed", "3",
+                               "--cutoff", "0.02", "--json"], capsys)
+    assert status == 0
+    np.testing.assert_array_equal(json.loads(out)["distances"], np.minimum(checker.distances(q), 0.02))
 
 
-@pytest.mark.parametrize("argv", [["--q", "1,2"], ["--q", "1,x"], ["--random", "0"], ["--model", "/no/such.json"]])
+@pytest.mark.parametrize("argv", [["--q", "1,2"], ["--q", "1,x"], ["--random", "0"], ["--model", "/no/such.json"],
+                                  ["--cutoff", "nan"], ["--cutoff", "x"]])
 def test_cli_check_bad_input(panda, tmp_path, capsys, argv):
     path = tmp_path / "panda.json"
     make_body(panda).save(path)

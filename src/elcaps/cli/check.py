@@ -36,6 +36,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of --random (default: 0)")
     p.add_argument("--method", choices=("exact", "paper"), default="exact",
                    help="collision decision: exact distances (default) or the paper's test")
+    p.add_argument("--cutoff", type=float, default=None, metavar="METRES",
+                   help="report min(distance, METRES): pairs farther apart are not computed exactly")
     add_json_argument(p)
     p.set_defaults(func=run)
 
@@ -60,6 +62,8 @@ def run(args: argparse.Namespace) -> int:
             raise InvalidValueError("--random", n, "a positive integer")
         q = robot.random_configurations(n, seed=args.seed)
     q, _ = robot.check_configurations(q)  # bad input fails before any fitting
+    if args.cutoff is not None and not np.isfinite(args.cutoff):
+        raise InvalidValueError("--cutoff", args.cutoff, "a finite number of metres")
     if args.model:
         body = BodyModel.load(model_file(args.model, robot), robot_links=robot.links)
     else:
@@ -69,12 +73,12 @@ def run(args: argparse.Namespace) -> int:
             print(f"fitting {robot.name} (use --model FILE to skip this)...", file=sys.stderr)
         body = fit(robot)
     checker = Checker(robot, body, method=args.method)
-    d = checker.distances(q)
+    d = checker.distances(q, cutoff=args.cutoff)
     hit = checker.in_collision(q)
     closest = d.argmin(axis=1) if checker.n_pairs else np.zeros(len(q), dtype=int)
     if args.json:
         print_json({
-            "robot": robot.name, "method": args.method, "configurations": q,
+            "robot": robot.name, "method": args.method, "cutoff": args.cutoff, "configurations": q,
             "pairs": [list(p) for p in checker.pairs], "distances": d, "in_collision": hit,
             "min_distance": d.min(axis=1, initial=np.inf),
         })

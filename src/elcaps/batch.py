@@ -274,16 +274,6 @@ def config_distances(q, i, kin, shapes, sp, rows, direct, cutoff, use_cutoff, sc
             lower[k1] = segment_distance(seg, a, b) - seg[6, a] - seg[6, b]  # outer capsules
             k1 += 1
         best = out[i, p]
-        if k1 - k0 == 1:  # one shape pair (one shape per link): no order to choose
-            bound = min(best, cutoff) if use_cutoff else best
-            if lower[k0] <= bound:
-                a = sp_a[k0]
-                b = sp_b[k0]
-                d = general_value_bounded(shape_kind[a], world[a], shape_kind[b], world[b], bound)
-                if d < best:
-                    best = d
-            out[i, p] = best
-            continue
         while True:  # best first: the shape pair whose outer capsules are closest
             kb = -1
             m = np.inf

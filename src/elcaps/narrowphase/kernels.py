@@ -32,17 +32,9 @@ from .epa import epa
 from .gjk import gjk, gjk_overlap
 from .newton import axis_start, newton_distance, newton_flat_caps, separation_bound
 from .paper import paper_details
-from .segment import any_perpendicular, point_segment_param, segment_segment_params
+from .segment import any_perpendicular, axis_segment, point_segment_param, segment_segment_params
 
 SPHERE, CAPSULE, ELLIPSOID, ELLIPTICAL_CAPSULE = 0, 1, 2, 3
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _ends(p):
-    """First end point and full axis vector of the segment core: (p0, d) with d = 2 h z."""
-    h = p[15]
-    return (p[0] - h * p[5], p[1] - h * p[8], p[2] - h * p[11],
-            2.0 * h * p[5], 2.0 * h * p[8], 2.0 * h * p[11])
 
 
 @njit(cache=True, error_model="numpy")
@@ -68,7 +60,7 @@ def _sphere_sphere(pa, pb, wa, wb, normal):
 
 @njit(cache=True, error_model="numpy")
 def _sphere_capsule(pa, pb, wa, wb, normal):
-    qx, qy, qz, dx, dy, dz = _ends(pb)
+    qx, qy, qz, dx, dy, dz = axis_segment(pb)
     t = point_segment_param(pa[0], pa[1], pa[2], qx, qy, qz, dx, dy, dz)
     fx, fy, fz = any_perpendicular(pb[5], pb[8], pb[11])
     return _finish(pa[0], pa[1], pa[2], qx + t * dx, qy + t * dy, qz + t * dz, pa[12], pb[12],
@@ -77,8 +69,8 @@ def _sphere_capsule(pa, pb, wa, wb, normal):
 
 @njit(cache=True, error_model="numpy")
 def _capsule_capsule(pa, pb, wa, wb, normal):
-    p0x, p0y, p0z, d1x, d1y, d1z = _ends(pa)
-    q0x, q0y, q0z, d2x, d2y, d2z = _ends(pb)
+    p0x, p0y, p0z, d1x, d1y, d1z = axis_segment(pa)
+    q0x, q0y, q0z, d2x, d2y, d2z = axis_segment(pb)
     s, t = segment_segment_params(p0x, p0y, p0z, d1x, d1y, d1z, q0x, q0y, q0z, d2x, d2y, d2z)
     # fallback normal when the axes meet: the common perpendicular, else any perpendicular
     nx = pa[8] * pb[11] - pa[11] * pb[8]
@@ -216,12 +208,8 @@ def signed_distance(kind_a, pa, kind_b, pb, wa, wb, normal):
 @njit(cache=True, inline="always", error_model="numpy")
 def capsule_capsule_value(pa, pb) -> float:
     """Signed distance of two capsules (also spheres: half length 0), no witnesses."""
-    ha = pa[15]
-    hb = pb[15]
-    p0x, p0y, p0z = pa[0] - ha * pa[5], pa[1] - ha * pa[8], pa[2] - ha * pa[11]
-    q0x, q0y, q0z = pb[0] - hb * pb[5], pb[1] - hb * pb[8], pb[2] - hb * pb[11]
-    d1x, d1y, d1z = 2.0 * ha * pa[5], 2.0 * ha * pa[8], 2.0 * ha * pa[11]
-    d2x, d2y, d2z = 2.0 * hb * pb[5], 2.0 * hb * pb[8], 2.0 * hb * pb[11]
+    p0x, p0y, p0z, d1x, d1y, d1z = axis_segment(pa)
+    q0x, q0y, q0z, d2x, d2y, d2z = axis_segment(pb)
     s, t = segment_segment_params(p0x, p0y, p0z, d1x, d1y, d1z, q0x, q0y, q0z, d2x, d2y, d2z)
     ex = p0x + s * d1x - q0x - t * d2x
     ey = p0y + s * d1y - q0y - t * d2y
@@ -348,11 +336,8 @@ def overlap_fast(kind_a, pa, kind_b, pb) -> bool:
     iterate strictly inside the other shape ⇒ overlap; otherwise :func:`overlap` (GJK with early
     exit).
     """
-    ha, hb = pa[15], pb[15]
-    p0x, p0y, p0z = pa[0] - ha * pa[5], pa[1] - ha * pa[8], pa[2] - ha * pa[11]
-    q0x, q0y, q0z = pb[0] - hb * pb[5], pb[1] - hb * pb[8], pb[2] - hb * pb[11]
-    d1x, d1y, d1z = 2.0 * ha * pa[5], 2.0 * ha * pa[8], 2.0 * ha * pa[11]
-    d2x, d2y, d2z = 2.0 * hb * pb[5], 2.0 * hb * pb[8], 2.0 * hb * pb[11]
+    p0x, p0y, p0z, d1x, d1y, d1z = axis_segment(pa)
+    q0x, q0y, q0z, d2x, d2y, d2z = axis_segment(pb)
     s, t = segment_segment_params(p0x, p0y, p0z, d1x, d1y, d1z, q0x, q0y, q0z, d2x, d2y, d2z)
     ax, ay, az = p0x + s * d1x, p0y + s * d1y, p0z + s * d1z
     bx, by, bz = q0x + t * d2x, q0y + t * d2y, q0z + t * d2z

@@ -27,6 +27,7 @@ import math
 import numpy as np
 from numba import njit
 
+from .segment import axis_segment
 from .segment import segment_segment_params as _seg_params
 
 NEWTON_TOL = 1e-11
@@ -275,11 +276,8 @@ def axis_start(pa, pb):
 
     Returns ``(ok, nx, ny, nz, sa, act_a, sb, act_b)``; ``ok`` is False when the axes meet.
     """
-    ha, hb = pa[15], pb[15]
-    p0x, p0y, p0z = pa[0] - ha * pa[5], pa[1] - ha * pa[8], pa[2] - ha * pa[11]
-    q0x, q0y, q0z = pb[0] - hb * pb[5], pb[1] - hb * pb[8], pb[2] - hb * pb[11]
-    d1x, d1y, d1z = 2.0 * ha * pa[5], 2.0 * ha * pa[8], 2.0 * ha * pa[11]
-    d2x, d2y, d2z = 2.0 * hb * pb[5], 2.0 * hb * pb[8], 2.0 * hb * pb[11]
+    p0x, p0y, p0z, d1x, d1y, d1z = axis_segment(pa)
+    q0x, q0y, q0z, d2x, d2y, d2z = axis_segment(pb)
     s, t = _seg_params(p0x, p0y, p0z, d1x, d1y, d1z, q0x, q0y, q0z, d2x, d2y, d2z)
     nx = q0x + t * d2x - p0x - s * d1x
     ny = q0y + t * d2y - p0y - s * d1y

@@ -22,6 +22,15 @@ DEGENERATE_LEN2 = 1e-30
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def axis_segment(p):
+    """The axis segment of a packed shape ``p`` (16,): first end point and full axis vector
+    ``(p0x, p0y, p0z, dx, dy, dz)``, ``p0 = center - h z``, ``d = 2 h z``."""
+    h = p[15]
+    return (p[0] - h * p[5], p[1] - h * p[8], p[2] - h * p[11],
+            2.0 * h * p[5], 2.0 * h * p[8], 2.0 * h * p[11])
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _clamp01(x: float) -> float:
     return min(max(x, 0.0), 1.0)
 

@@ -2,10 +2,44 @@
 
 from __future__ import annotations
 
+import errno
 import os
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
+
+from .errors import ElcapsError
+
+
+class OutputPathError(ElcapsError):
+    """An output path that cannot be written: a directory, a missing folder, a read-only location.
+
+    ``flag`` names the option as the user typed it (``--output``, ``--srdf-out``) or the
+    parameter of a library call; the message says what is wrong and what is expected.
+    """
+
+    def __init__(self, flag: str, path: str | os.PathLike, problem: str, expected: str) -> None:
+        self.flag = flag
+        self.path = str(path)
+        self.problem = problem
+        self.expected = expected
+        super().__init__(f"{flag} {self.path}: {problem}; expected {expected}")
+
+
+def probe_writable_folder(folder: str | os.PathLike, flag: str, path: str | os.PathLike, expected: str) -> None:
+    """Raise :class:`OutputPathError` unless a file can be created (and removed) in ``folder``.
+
+    Creating a real temporary file is the only test that also holds for root (who ignores
+    permission bits) and for read-only mounts (``EROFS``), which ``os.access`` does not see.
+    """
+    try:
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=".elcaps-probe.", suffix=".tmp")
+    except OSError as exc:
+        # /proc answers ENOENT for a new file in an existing folder: say what it means
+        reason = "no new files allowed here" if exc.errno == errno.ENOENT else (exc.strerror or type(exc).__name__)
+        raise OutputPathError(flag, path, f"cannot write in {folder} ({reason})", expected) from None
+    os.close(fd)
+    Path(tmp).unlink(missing_ok=True)
 
 
 def atomic_write(target: str | os.PathLike, write: Callable[[str], None]) -> Path:

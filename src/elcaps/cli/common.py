@@ -1,4 +1,4 @@
-"""Helpers shared by the subcommands: robot argument, JSON output, tables."""
+"""Helpers shared by the subcommands: robot argument, output paths, JSON output, tables."""
 
 from __future__ import annotations
 
@@ -7,9 +7,66 @@ import json
 import math
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from ..atomic import OutputPathError, probe_writable_folder
+
+__all__ = ["OutputPathError", "check_output_dir", "check_output_file"]
+
+
+def check_output_file(path: str, flag: str) -> Path:
+    """Check, before any work starts, that ``path`` can be written as a file; return it as a Path.
+
+    Raises :class:`~elcaps.atomic.OutputPathError` (an :class:`~elcaps.errors.ElcapsError`) naming
+    ``flag`` (the option as typed, e.g. ``"--output"``) when ``path`` is empty, is an existing
+    directory or other non-regular file (a device, a FIFO), when its folder does not exist or is not
+    a folder, or when no file can be created in the folder (permissions, read-only mount).
+    Nothing is left on disk: the write test creates and removes a temporary file.
+    """
+    expected = "a file path in an existing, writable folder"
+    if not str(path):
+        raise OutputPathError(flag, repr(path), "empty path", expected)
+    target = Path(path)
+    if target.is_dir():
+        raise OutputPathError(flag, path, "is a directory", "a file path (e.g. DIR/name)")
+    if target.exists() and not target.is_file():
+        raise OutputPathError(flag, path, "exists and is not a regular file", expected)
+    folder = target.parent
+    if not folder.exists():
+        raise OutputPathError(flag, path, f"folder {folder} does not exist", expected)
+    if not folder.is_dir():
+        raise OutputPathError(flag, path, f"{folder} is not a folder", expected)
+    probe_writable_folder(folder, flag, path, expected)
+    return target
+
+
+def check_output_dir(path: str, flag: str) -> Path:
+    """Check, before any work starts, that ``path`` can be used as an output folder; return it as a Path.
+
+    The folder may not exist yet (it is created at the write, with its missing parents); then its
+    nearest existing ancestor must be a writable folder. Raises
+    :class:`~elcaps.atomic.OutputPathError` naming ``flag`` when ``path`` is empty, is an existing
+    file, or when nothing can be created where it points (permissions, read-only mount, a file in
+    the way). Nothing is left on disk.
+    """
+    expected = "a folder path in a writable location"
+    if not str(path):
+        raise OutputPathError(flag, repr(path), "empty path", expected)
+    target = Path(path)
+    if target.exists() and not target.is_dir():
+        raise OutputPathError(flag, path, "is a file, not a folder", expected)
+    existing = target
+    while not existing.exists():
+        if existing.parent == existing:  # pragma: no cover - the root always exists
+            break
+        existing = existing.parent
+    if not existing.is_dir():
+        raise OutputPathError(flag, path, f"{existing} is a file, not a folder", expected)
+    probe_writable_folder(existing, flag, path, expected)
+    return target
 
 
 def add_robot_argument(parser: argparse.ArgumentParser, optional: bool = False, default: str = "talos") -> None:

@@ -1,0 +1,114 @@
+"""Convex hulls of a robot's collision geometry, packed for the compiled kernels.
+
+Every geometry object of every link with collision geometry gets the convex hull of the vertices
+:func:`elcaps.primitives.geometry_vertices` gives it (a mesh's own vertices; a box's corners; a
+cylinder's circumscribed prism, a sphere's circumscribed polytope), computed with qhull
+(``scipy.spatial.ConvexHull``). Only the hull's vertices are kept, expressed in the frame of the
+Pinocchio *joint* the geometry hangs on (``geometry.placement`` applied), so one joint placement
+poses them.
+
+Flat layout (``G`` geometries, ``V`` hull vertices in all):
+
+- ``vertices`` (V, 3): the hull vertices of geometry ``g`` are ``vertices[offsets[g]:offsets[g + 1]]``;
+- ``offsets`` (G + 1,) int64;
+- ``joint`` (G,) int64: Pinocchio joint index of each geometry (0 = the universe);
+- ``center`` (G, 3), ``radius`` (G,): a bounding sphere of each hull, joint frame;
+- ``geometry_ids`` (G,) int64: index of each geometry in ``robot.collision_model.geometryObjects``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import coal
+import numpy as np
+from scipy.spatial import ConvexHull, QhullError
+
+from ..primitives import geometry_vertices
+from ..robot import Robot
+
+
+@dataclass(frozen=True, eq=False)
+class Hulls:
+    """The packed convex hulls of a robot's collision geometries (see the module notes)."""
+
+    vertices: np.ndarray
+    offsets: np.ndarray
+    joint: np.ndarray
+    center: np.ndarray
+    radius: np.ndarray
+    geometry_ids: np.ndarray
+
+    @property
+    def n_geometries(self) -> int:
+        return len(self.geometry_ids)
+
+    def index_of(self, geometry_id: int) -> int:
+        """Position in these arrays of the collision model's geometry ``geometry_id``."""
+        return int(np.flatnonzero(self.geometry_ids == geometry_id)[0])
+
+    def hull_vertices(self, g: int) -> np.ndarray:
+        """(K, 3) hull vertices of packed geometry ``g``, joint frame."""
+        return self.vertices[self.offsets[g]:self.offsets[g + 1]]
+
+
+def hull_points(points: np.ndarray) -> np.ndarray:
+    """(K, 3) the vertices of the convex hull of ``points`` (M, 3).
+
+    A flat or degenerate point set (qhull cannot build a 3-D hull) keeps all its distinct points:
+    the support function over them is still the one of their hull.
+    """
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    try:
+        return np.ascontiguousarray(points[np.sort(ConvexHull(points).vertices)])
+    except (QhullError, ValueError):
+        return np.ascontiguousarray(np.unique(points, axis=0))
+
+
+def build_hulls(robot: Robot) -> Hulls:
+    """Convex hulls of every collision geometry of ``robot``'s links (``robot.links`` order).
+
+    Returns
+    -------
+    Hulls with ``G`` = the number of geometry objects of the links in ``robot.links``.
+    """
+    ids = [g for link in robot.links for g in robot.geometry_ids(link)]
+    blocks, joints, centers, radii = [], [], [], []
+    for gid in ids:
+        obj = robot.collision_model.geometryObjects[gid]
+        local = hull_points(geometry_vertices(obj.geometry))
+        m = obj.placement  # geometry frame in its parent joint's frame
+        verts = np.ascontiguousarray(local @ np.asarray(m.rotation).T + np.asarray(m.translation))
+        lo, hi = verts.min(axis=0), verts.max(axis=0)
+        c = 0.5 * (lo + hi)
+        # a little slack so that rounding never makes the sphere test reject a touching pair
+        r = float(np.sqrt(((verts - c) ** 2).sum(axis=1)).max()) * (1 + 1e-12) + 1e-12
+        blocks.append(verts)
+        joints.append(int(obj.parentJoint))
+        centers.append(c)
+        radii.append(r)
+    offsets = np.zeros(len(ids) + 1, dtype=np.int64)
+    offsets[1:] = np.cumsum([len(b) for b in blocks])
+    return Hulls(
+        vertices=np.ascontiguousarray(np.vstack(blocks)) if blocks else np.zeros((0, 3)),
+        offsets=offsets,
+        joint=np.array(joints, dtype=np.int64),
+        center=np.array(centers, dtype=np.float64).reshape(-1, 3),
+        radius=np.array(radii, dtype=np.float64),
+        geometry_ids=np.array(ids, dtype=np.int64),
+    )
+
+
+def coal_convex(points: np.ndarray) -> coal.Convex:
+    """A ``coal.Convex`` for the convex hull of ``points`` (K, 3) (coal's own qhull call)."""
+    vec = coal.StdVec_Vec3s()
+    vec.extend(list(np.asarray(points, dtype=np.float64).reshape(-1, 3)))
+    return coal.Convex.convexHull(vec, False, None)
+
+
+def coal_hulls(hulls: Hulls) -> list[coal.Convex]:
+    """One ``coal.Convex`` per packed geometry, in its joint's frame (the test and bench oracle)."""
+    return [coal_convex(hulls.hull_vertices(g)) for g in range(hulls.n_geometries)]
+
+
+__all__ = ["Hulls", "build_hulls", "coal_convex", "coal_hulls", "hull_points"]

@@ -1,0 +1,242 @@
+"""``ExactTier``: decide flagged link pairs on the real geometry (convex hulls or coal on the meshes).
+
+The shapes of a :class:`elcaps.Checker` contain their links' meshes, so a link pair whose shapes are
+apart is apart on the meshes (and on the hulls). Only the pairs the shapes cannot clear — the
+*flagged* ones — need the exact geometry; this class answers for those only.
+
+Modes
+-----
+``"hulls"``
+    Each collision geometry object's convex hull (:mod:`elcaps.exact.hulls`), posed by the compiled
+    batched kinematics and decided by the compiled GJK / EPA of :mod:`elcaps.exact.kernels`, in
+    parallel over configurations. A link pair collides when any of its geometry pairs' hulls
+    intersect; its distance is the smallest signed distance of its geometry pairs (GJK distance, or
+    minus EPA's penetration depth).
+``"meshes"``
+    coal on the robot's own collision geometry through Pinocchio: per configuration with something
+    flagged, ``pin.updateGeometryPlacements`` once, then ``pin.computeCollision`` (or
+    ``pin.computeDistance``) for the geometry pairs of the flagged link pairs only, in Python.
+    Verdicts are exactly those of ``pin.computeCollisions`` on the same pairs. For two BVH meshes
+    that intersect, coal's ``computeDistance`` reports a distance of 0 (or, rarely, a small
+    positive value from a pair of triangles near the contact), never a penetration depth: a
+    ``"meshes"`` distance is ≥ 0, and 0 means "touching or intersecting".
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import InvalidValueError
+from ..kinematics import compile_kinematics
+from ..robot import Robot
+from . import kernels
+from .hulls import Hulls, build_hulls
+
+MODES = ("hulls", "meshes")
+
+
+class ExactTier:
+    """Exact answers for flagged link pairs of ``robot``.
+
+    Parameters
+    ----------
+    robot : Robot
+    pairs : P link pairs ``(link_a, link_b)`` (names in ``robot.links``); the columns of every
+        ``flagged`` / result array.
+    mode : ``"hulls"`` (compiled GJK/EPA on each geometry's convex hull) or ``"meshes"`` (coal on
+        the collision meshes through Pinocchio).
+
+    Attributes
+    ----------
+    pairs : list[(str, str)]
+    geometry_pairs : (GP, 2) int64
+        Collision-model geometry indices of every geometry pair, grouped by link pair.
+    pair_offsets : (P + 1,) int64
+        Link pair ``p`` owns ``geometry_pairs[pair_offsets[p]:pair_offsets[p + 1]]``.
+    hulls : Hulls | None
+        The packed hulls (``"hulls"`` mode).
+    """
+
+    def __init__(self, robot: Robot, pairs: Sequence[tuple[str, str]], mode: str = "hulls") -> None:
+        if mode not in MODES:
+            raise InvalidValueError("exact mode", mode, "one of: " + ", ".join(MODES))
+        self.robot = robot
+        self.mode = mode
+        self.pairs = [(str(a), str(b)) for a, b in pairs]
+        geometry_pairs: list[tuple[int, int]] = []
+        offsets = [0]
+        for a, b in self.pairs:
+            ga, gb = robot.geometry_ids(a), robot.geometry_ids(b)  # UnknownLinkError on a bad name
+            geometry_pairs.extend((i, j) for i in ga for j in gb)
+            offsets.append(len(geometry_pairs))
+        self.geometry_pairs = np.array(geometry_pairs, dtype=np.int64).reshape(-1, 2)
+        self.pair_offsets = np.array(offsets, dtype=np.int64)
+        self.hulls: Hulls | None = None
+        if mode == "hulls":
+            self._setup_hulls()
+        else:
+            self._setup_meshes()
+
+    # -- set-up ----------------------------------------------------------------------------------
+    def _setup_hulls(self) -> None:
+        robot = self.robot
+        hulls = build_hulls(robot)
+        self.hulls = hulls
+        joints = sorted({int(j) for j in hulls.joint if j > 0})
+        kin = compile_kinematics(robot.model, joints or None) if joints else compile_kinematics(robot.model)
+        self._kin = kin
+        universe = kin.njoints  # the identity row of the kernels' placement buffer
+        self._gjoint = np.array([universe if j == 0 else kin.index_of(int(j)) for j in hulls.joint],
+                                dtype=np.int64)
+        position = {int(g): i for i, g in enumerate(hulls.geometry_ids)}
+        self._gpairs = np.array([[position[int(a)], position[int(b)]] for a, b in self.geometry_pairs],
+                                dtype=np.int64).reshape(-1, 2)
+
+    def _setup_meshes(self) -> None:
+        model = self.robot.collision_model.copy()
+        model.removeAllCollisionPairs()
+        for a, b in self.geometry_pairs:
+            model.addCollisionPair(pin.CollisionPair(int(a), int(b)))
+        if len(model.collisionPairs) != len(self.geometry_pairs):  # pragma: no cover - Pinocchio dedups
+            raise RuntimeError("Pinocchio merged geometry pairs; the pair bookkeeping would be wrong")
+        self._geom_model = model
+        self._geom_data = pin.GeometryData(model)
+        self._data = self.robot.model.createData()
+
+    @property
+    def n_pairs(self) -> int:
+        return len(self.pairs)
+
+    def __repr__(self) -> str:
+        return f"ExactTier({self.robot.name!r}, {self.n_pairs} pairs, mode={self.mode!r})"
+
+    # -- input checks ----------------------------------------------------------------------------
+    def _check(self, Q: np.ndarray, flagged: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        q, _ = self.robot.check_configurations(Q)
+        f = np.asarray(flagged)
+        if f.dtype != np.bool_:
+            raise InvalidValueError("flagged dtype", str(f.dtype), "bool")
+        if f.shape != (len(q), self.n_pairs):
+            raise InvalidValueError("flagged shape", tuple(f.shape), f"({len(q)}, {self.n_pairs}) (N, P)")
+        return np.ascontiguousarray(q), np.ascontiguousarray(f)
+
+    def _kernel_args(self) -> tuple:
+        k, h = self._kin, self.hulls
+        assert h is not None
+        return (k.parent, k.code, k.idx_q, k.placement, k.axis, self._gjoint,
+                h.vertices, h.offsets, h.center, h.radius, self._gpairs, self.pair_offsets)
+
+    # -- queries ---------------------------------------------------------------------------------
+    def collide(self, Q: np.ndarray, flagged: np.ndarray, stop_at_first: bool = False) -> np.ndarray:
+        """Whether each flagged link pair collides.
+
+        Parameters
+        ----------
+        Q : (N, nq) configurations.
+        flagged : (N, P) bool: the entries to decide (the others are answered False).
+        stop_at_first : stop each configuration at its first colliding flagged pair (the later
+            flagged pairs of that configuration are then answered False).
+
+        Returns
+        -------
+        (N, P) bool.
+        """
+        q, f = self._check(Q, flagged)
+        out = np.zeros(f.shape, dtype=bool)
+        if self.mode == "hulls":
+            if f.any():
+                kernels.collide_batch(q, *self._kernel_args(), f, bool(stop_at_first), out)
+            return out
+        model, data, gm, gd = self.robot.model, self._data, self._geom_model, self._geom_data
+        off = self.pair_offsets
+        for i in np.flatnonzero(f.any(axis=1)):
+            pin.updateGeometryPlacements(model, data, gm, gd, q[i])
+            for p in np.flatnonzero(f[i]):
+                if any(pin.computeCollision(gm, gd, int(k)) for k in range(off[p], off[p + 1])):
+                    out[i, p] = True
+                    if stop_at_first:
+                        break
+        return out
+
+    def in_collision(self, Q: np.ndarray, flagged: np.ndarray) -> np.ndarray:
+        """(N,) bool: whether any flagged pair collides (each configuration stops at its first)."""
+        return self.collide(Q, flagged, stop_at_first=True).any(axis=1)
+
+    def distances(self, Q: np.ndarray, flagged: np.ndarray) -> np.ndarray:
+        """(N, P) signed distances (metres) of the flagged pairs, NaN elsewhere.
+
+        ``"hulls"``: the hulls' signed distance (GJK; minus EPA's depth when they overlap).
+        ``"meshes"``: coal's ``computeDistance`` on the meshes, the smallest over the geometry pairs
+        (0 for intersecting meshes: coal gives no penetration depth between BVH meshes).
+        """
+        q, f = self._check(Q, flagged)
+        out = np.full(f.shape, np.nan)
+        if self.mode == "hulls":
+            if f.any():
+                kernels.distance_batch(q, *self._kernel_args(), f, out)
+            return out
+        model, data, gm, gd = self.robot.model, self._data, self._geom_model, self._geom_data
+        off = self.pair_offsets
+        for i in np.flatnonzero(f.any(axis=1)):
+            pin.updateGeometryPlacements(model, data, gm, gd, q[i])
+            for p in np.flatnonzero(f[i]):
+                out[i, p] = min(pin.computeDistance(gm, gd, int(k)).min_distance
+                                for k in range(off[p], off[p + 1]))
+        return out
+
+    def witnesses(self, q: np.ndarray, flagged_pairs: Sequence[int] | np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Signed distance and closest points (world) of link pairs at one configuration.
+
+        Parameters
+        ----------
+        q : (nq,) one configuration.
+        flagged_pairs : K pair indices (into ``pairs``), or a (P,) bool mask.
+
+        Returns
+        -------
+        distance (K,), point_a (K, 3) on the first link, point_b (K, 3) on the second, of each pair's
+        closest geometry pair. ``"hulls"``: GJK witnesses, or EPA's when the hulls overlap (then
+        ``point_b - point_a`` is the smallest translation of B that separates, up to sign).
+        ``"meshes"``: coal's nearest points.
+        """
+        arr = np.asarray(q, dtype=np.float64)
+        if arr.ndim != 1:
+            raise InvalidValueError("q shape", tuple(arr.shape), f"({self.robot.nq},) (one configuration)")
+        qq, _ = self.robot.check_configurations(arr)
+        idx = self._pair_indices(flagged_pairs)
+        k = len(idx)
+        dist, pa, pb = np.empty(k), np.empty((k, 3)), np.empty((k, 3))
+        if self.mode == "hulls":
+            kernels.witnesses_one(np.ascontiguousarray(qq), 0, *self._kernel_args(), idx, dist, pa, pb)
+            return dist, pa, pb
+        model, data, gm, gd = self.robot.model, self._data, self._geom_model, self._geom_data
+        pin.updateGeometryPlacements(model, data, gm, gd, qq[0])
+        off = self.pair_offsets
+        for i, p in enumerate(idx):
+            best = np.inf
+            for g in range(off[p], off[p + 1]):
+                res = pin.computeDistance(gm, gd, int(g))
+                if res.min_distance < best:
+                    best = res.min_distance
+                    pa[i] = np.asarray(res.getNearestPoint1())
+                    pb[i] = np.asarray(res.getNearestPoint2())
+            dist[i] = best
+        return dist, pa, pb
+
+    def _pair_indices(self, flagged_pairs: Sequence[int] | np.ndarray) -> np.ndarray:
+        arr = np.asarray(flagged_pairs)
+        if arr.dtype == np.bool_:
+            if arr.shape != (self.n_pairs,):
+                raise InvalidValueError("flagged_pairs shape", tuple(arr.shape), f"({self.n_pairs},) bool mask")
+            return np.flatnonzero(arr).astype(np.int64)
+        arr = arr.reshape(-1)
+        if arr.size and (not np.issubdtype(arr.dtype, np.integer) or arr.min() < 0 or arr.max() >= self.n_pairs):
+            raise InvalidValueError("flagged_pairs", arr.tolist(), f"pair indices in [0, {self.n_pairs})")
+        return arr.astype(np.int64)
+
+
+__all__ = ["MODES", "ExactTier"]

@@ -50,11 +50,12 @@ class UnknownRobotError(ElcapsError, KeyError):
 class InvalidValueError(ElcapsError, ValueError):
     """A parameter has a value outside what is accepted."""
 
-    def __init__(self, name: str, value: object, expected: str) -> None:
+    def __init__(self, name: str, value: object, expected: str, shown: str | None = None) -> None:
         self.name = name
         self.value = value
         self.expected = expected
-        super().__init__(f"invalid {name}: {value!r}; expected {expected}")
+        shown = repr(value) if shown is None else shown
+        super().__init__(f"invalid {name}: {shown}; expected {expected}")
 
 
 class UnknownLinkError(ElcapsError, KeyError):
@@ -97,3 +98,33 @@ class MalformedSRDFError(ElcapsError, ValueError):
         self.path = str(path)
         self.reason = reason
         super().__init__(f"malformed SRDF {path}: {reason}")
+
+
+class NoCollisionGeometryError(ElcapsError, ValueError):
+    """A URDF none of whose links has ``<collision>`` geometry: there is nothing to check."""
+
+    def __init__(self, path: str, visual_links: int = 0) -> None:
+        self.path = str(path)
+        self.visual_links = visual_links
+        seen = f" ({visual_links} links have only <visual> geometry)" if visual_links else ""
+        super().__init__(
+            f"URDF {path} has no collision geometry{seen}; expected at least one link with a "
+            "<collision> element (elcaps fits and checks collision geometry, never visual meshes)"
+        )
+
+
+class ModelMismatchError(ElcapsError, ValueError):
+    """A model file fitted to another URDF than the robot it is used with."""
+
+    def __init__(self, path: str, urdf: str, reason: str) -> None:
+        self.path = str(path)
+        self.urdf = str(urdf)
+        self.reason = reason
+        super().__init__(
+            f"model file {path} does not match the collision geometry of {urdf}: {reason}; "
+            "expected a model fitted to this URDF (re-run `elcaps fit` on it)"
+        )
+
+
+class ElcapsWarning(UserWarning):
+    """Something elcaps could not check and says so (the answer is not affected)."""

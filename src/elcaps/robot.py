@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -10,7 +11,13 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .errors import InvalidValueError, MalformedURDFError, UnknownLinkError, UnknownRobotError
+from .errors import (
+    InvalidValueError,
+    MalformedURDFError,
+    NoCollisionGeometryError,
+    UnknownLinkError,
+    UnknownRobotError,
+)
 from .primitives import geometry_vertices
 from .robot_files import (
     KNOWN_ROBOTS,
@@ -19,6 +26,12 @@ from .robot_files import (
     known_robot_paths,
     parse_urdf_tree,
 )
+
+UNIT_NORM_TOLERANCE = 1e-3
+"""A quaternion or (cos, sin) pair whose norm is within this of 1 is normalised; farther, rejected."""
+_EXACT = 2e-12  # |norm² - 1| below this counts as unit (Pinocchio's isNormalized default is 1e-12 on the norm)
+_UNIT_COMPLEX = ("JointModelRUBX", "JointModelRUBY", "JointModelRUBZ", "JointModelRevoluteUnboundedUnaligned")
+_SAMPLE_BLOCK = 65536  # configurations drawn per block by random_configurations
 
 
 @dataclass(eq=False)
@@ -52,6 +65,24 @@ class Robot:
     frame_ids: dict[str, int]
     _vertices: dict[str, np.ndarray] = field(repr=False)
     _geometries: dict[str, list[int]] = field(repr=False)
+    _unit_groups: list[tuple[str, str, slice]] = field(init=False, repr=False)
+    _unit_slices: list[slice] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        # unit-norm coordinate groups (quaternions, (cos, sin) pairs), precomputed for check_configurations
+        groups = []
+        for j, joint in enumerate(self.model.joints):
+            kind, i = joint.shortname(), joint.idx_q
+            if kind == "JointModelFreeFlyer":
+                groups.append((self.model.names[j], "free-flyer quaternion", slice(i + 3, i + 7)))
+            elif kind == "JointModelSpherical":
+                groups.append((self.model.names[j], "spherical-joint quaternion", slice(i, i + 4)))
+            elif kind == "JointModelPlanar":
+                groups.append((self.model.names[j], "planar (cos, sin) pair", slice(i + 2, i + 4)))
+            elif kind in _UNIT_COMPLEX:
+                groups.append((self.model.names[j], "continuous-joint (cos, sin) pair", slice(i, i + 2)))
+        self._unit_groups = groups
+        self._unit_slices = [sl for _, _, sl in groups]
 
     # -- geometry ------------------------------------------------------------------------------
     def vertices(self, link: str) -> np.ndarray:
@@ -118,44 +149,156 @@ class Robot:
     def random_configurations(self, n: int, seed: int = 0) -> np.ndarray:
         """(n, nq) configurations drawn uniformly within the joint limits.
 
-        Bounded joints are uniform in their limits; continuous joints get a uniform angle
-        (stored as cos, sin); free-flyer and planar bases get zero translation and a uniform
-        random orientation (self-collision does not depend on the base pose).
+        Bounded joints are uniform in their limits (±π where a limit is missing); continuous
+        joints get a uniform angle (stored as cos, sin); free-flyer and planar bases get zero
+        translation and a uniform random orientation (self-collision does not depend on the
+        base pose); spherical joints a uniform random orientation (Shoemake's method).
+
+        Configuration ``i`` depends only on ``seed`` and ``i``, never on ``n``: every
+        configuration consumes the same fixed number of uniform draws, in order, from
+        ``numpy.random.default_rng(seed)``, so ``random_configurations(40, s)`` is the first 40
+        rows of ``random_configurations(100, s)`` (``--random 40`` is a prefix of
+        ``--random 100``). Drawn in blocks, so memory stays bounded for large ``n``.
         """
-        if not isinstance(n, (int, np.integer)) or n < 0:
-            raise InvalidValueError("n", n, "a non-negative integer")
-        rng = np.random.default_rng(seed)
-        q = np.zeros((int(n), self.nq))
-        lo, hi = self.lower, self.upper
-        for joint in self.model.joints[1:]:
-            i, k, kind = joint.idx_q, joint.nq, joint.shortname()
-            if kind == "JointModelFreeFlyer":
-                quat = rng.normal(size=(n, 4))
-                q[:, i + 3:i + 7] = quat / np.linalg.norm(quat, axis=1, keepdims=True)
-            elif kind == "JointModelPlanar" or kind.startswith("JointModelRUB") or "Unbounded" in kind:
-                ang = rng.uniform(-np.pi, np.pi, size=n)
-                q[:, i + k - 2] = np.cos(ang)
-                q[:, i + k - 1] = np.sin(ang)
-            elif kind == "JointModelSpherical":
-                quat = rng.normal(size=(n, 4))
-                q[:, i:i + 4] = quat / np.linalg.norm(quat, axis=1, keepdims=True)
-            else:
-                l, h = lo[i:i + k], hi[i:i + k]
-                l = np.where(np.isfinite(l), l, -np.pi)
-                h = np.where(np.isfinite(h), h, np.pi)
-                q[:, i:i + k] = rng.uniform(l, h, size=(n, k))
+        if isinstance(n, (bool, np.bool_)) or not isinstance(n, (int, np.integer)) or n < 0:
+            raise InvalidValueError("number of configurations", n, "a non-negative integer")
+        if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise InvalidValueError("seed", seed, "a non-negative integer")
+        n = int(n)
+        rng = np.random.default_rng(int(seed))
+        plan = self._sampling_plan()
+        width = sum(k for _, _, k, _, _ in plan)
+        q = np.zeros((n, self.nq))
+        for start in range(0, n, _SAMPLE_BLOCK):
+            rows = q[start:start + _SAMPLE_BLOCK]
+            u = rng.random((len(rows), width))
+            for kind, i, k, lo, hi in plan:
+                w = u[:, :k]
+                u = u[:, k:]
+                if kind == "uniform":
+                    rows[:, i:i + k] = lo + (hi - lo) * w
+                elif kind == "angle":
+                    ang = 2.0 * np.pi * w[:, 0] - np.pi
+                    rows[:, i] = np.cos(ang)
+                    rows[:, i + 1] = np.sin(ang)
+                else:  # "quaternion": Shoemake, uniform on SO(3), stored (x, y, z, w)
+                    r1, r2 = np.sqrt(1.0 - w[:, 0]), np.sqrt(w[:, 0])
+                    t1, t2 = 2.0 * np.pi * w[:, 1], 2.0 * np.pi * w[:, 2]
+                    quat = np.column_stack([r1 * np.sin(t1), r1 * np.cos(t1), r2 * np.sin(t2), r2 * np.cos(t2)])
+                    rows[:, i:i + 4] = quat / np.linalg.norm(quat, axis=1, keepdims=True)
         return q
 
-    def check_configurations(self, q: np.ndarray) -> tuple[np.ndarray, bool]:
-        """Validate ``q`` (nq,) or (N, nq); return it as (N, nq) float64 and whether it was single."""
-        arr = np.asarray(q, dtype=np.float64)
+    def _sampling_plan(self) -> list[tuple[str, int, int, np.ndarray, np.ndarray]]:
+        """Per joint: (how, first q index written, uniforms consumed per configuration, lo, hi)."""
+        lo_all, hi_all = self.lower, self.upper
+        none = np.zeros(0)
+        plan = []
+        for joint in self.model.joints[1:]:
+            i, k, kind = joint.idx_q, joint.nq, joint.shortname()
+            if kind in ("JointModelFreeFlyer", "JointModelSpherical"):
+                plan.append(("quaternion", i + k - 4, 3, none, none))
+            elif kind == "JointModelPlanar" or kind in _UNIT_COMPLEX:
+                plan.append(("angle", i + k - 2, 1, none, none))
+            else:
+                lo = np.where(np.isfinite(lo_all[i:i + k]), lo_all[i:i + k], -np.pi)
+                hi = np.where(np.isfinite(hi_all[i:i + k]), hi_all[i:i + k], np.pi)
+                plan.append(("uniform", i, k, lo, hi))
+        return plan
+
+    def check_configurations(self, q: object) -> tuple[np.ndarray, bool]:
+        """Validate ``q`` (nq,) or (N, nq); return it as (N, nq) float64 and whether it was single.
+
+        Raises :class:`InvalidValueError` for non-numeric input (strings, booleans, objects,
+        ragged lists), a wrong number of values, or non-finite values.
+
+        Unit-norm coordinates follow Pinocchio (``pin.isNormalized`` / ``pin.normalize``): the
+        quaternion of a free-flyer or spherical joint and the (cos, sin) pair of a continuous
+        (revolute-unbounded) or planar joint must have norm 1. A norm within
+        :data:`UNIT_NORM_TOLERANCE` (1e-3) of 1 is normalised (on a copy: ``q`` itself is never
+        changed; norms already within 1e-12 of 1 are left bit-identical); a norm farther from 1
+        (including a zero quaternion) raises :class:`InvalidValueError` naming the joint, the
+        configuration and the norm.
+        """
+        if type(q) is np.ndarray and q.dtype == np.float64:
+            arr = q
+        else:
+            arr = self._numeric(q)
         single = arr.ndim == 1
-        arr = np.atleast_2d(arr)
+        if single:
+            arr = arr.reshape(1, -1)
         if arr.ndim != 2 or arr.shape[1] != self.nq:
-            raise InvalidValueError("q shape", tuple(np.shape(q)), f"({self.nq},) or (N, {self.nq})")
-        if not np.all(np.isfinite(arr)):
-            raise InvalidValueError("q", "non-finite values", "finite configuration values")
+            got = (f"{arr.shape[-1]} values" if single else
+                   f"an array of shape {tuple(np.shape(q))}")
+            raise InvalidValueError(
+                "q", q, f"a configuration of {self.nq} values (nq of {self.name}), as ({self.nq},) "
+                f"or (N, {self.nq}) for N configurations", shown=got)
+        if len(arr) == 1:  # one configuration: plain Python floats are cheaper than numpy calls
+            values = arr[0].tolist()
+            finite = math.isfinite(sum(values))  # nan and inf propagate through the sum
+        else:
+            values = None
+            finite = math.isfinite(arr.sum())
+        if not finite and not np.all(np.isfinite(arr)):  # a huge finite sum can overflow: re-check
+            bad = tuple(int(x) for x in np.argwhere(~np.isfinite(arr))[0])
+            where = f"q[{bad[1]}]" if single else f"q[{bad[0]}, {bad[1]}]"
+            raise InvalidValueError("q", f"non-finite {where} = {arr[bad]}", "finite configuration values",
+                                    shown=f"non-finite {where} = {arr[bad]}")
+        if self._unit_slices:
+            arr = self._normalised(arr, single, values)
         return arr, single
+
+    def _numeric(self, q: object) -> np.ndarray:
+        """``q`` as float64, refusing anything that is not numbers (strings, booleans, objects)."""
+        try:
+            raw = np.asarray(q)
+        except (TypeError, ValueError):  # ragged nesting
+            raw = None
+        if raw is None or raw.dtype.kind not in "iuf":
+            preview = repr(q)
+            preview = preview if len(preview) <= 60 else preview[:57] + "..."
+            raise InvalidValueError("q", q, f"numbers: a configuration of {self.nq} values (nq of {self.name}) "
+                                    f"or an (N, {self.nq}) array", shown=preview)
+        return raw.astype(np.float64, copy=False)
+
+    def _normalised(self, arr: np.ndarray, single: bool, values: list[float] | None) -> np.ndarray:
+        """``arr`` (N, nq) with its unit-norm groups checked, and normalised on a copy if needed.
+
+        ``values`` is ``arr[0].tolist()`` when N = 1 (the cheap path), else None.
+        """
+        if values is not None:
+            n2 = []
+            unit = True
+            for sl in self._unit_slices:
+                total = 0.0
+                for x in values[sl]:
+                    total += x * x
+                n2.append(total)
+                unit = unit and abs(total - 1.0) <= _EXACT
+            if unit:
+                return arr
+            sq = np.array(n2)[None, :]
+        else:
+            sq = np.empty((len(arr), len(self._unit_slices)))
+            for g, sl in enumerate(self._unit_slices):
+                part = arr[:, sl]
+                np.einsum("ij,ij->i", part, part, out=sq[:, g])
+            if len(arr) == 0 or np.abs(sq - 1.0).max() <= _EXACT:
+                return arr
+        norm = np.sqrt(sq)
+        bad = np.abs(norm - 1.0) > UNIT_NORM_TOLERANCE
+        if bad.any():
+            k, g = (int(x) for x in np.argwhere(bad)[0])
+            name, what, sl = self._unit_groups[g]
+            where = "" if single else f"configuration {k}, "
+            raise InvalidValueError(
+                "q", float(norm[k, g]),
+                f"a unit {what} (norm within {UNIT_NORM_TOLERANCE:g} of 1, which elcaps normalises; "
+                "Pinocchio's convention)",
+                shown=f"{where}joint {name!r} {what} q[{sl.start}:{sl.stop}] has norm {norm[k, g]:.6g}")
+        out = arr.copy()
+        for g, sl in enumerate(self._unit_slices):
+            out[:, sl] /= norm[:, g:g + 1]
+        return out
 
     # -- kinematics (reference implementation through Pinocchio) -------------------------------
     def link_placements(self, q: np.ndarray) -> dict[str, pin.SE3]:
@@ -164,6 +307,20 @@ class Robot:
         pin.forwardKinematics(self.model, data, np.asarray(q, dtype=np.float64))
         pin.updateFramePlacements(self.model, data)
         return {link: data.oMf[fid].copy() for link, fid in self.frame_ids.items()}
+
+    def geometry_identity(self) -> dict:
+        """What a model file records of the URDF it was fitted to (``urdf_identity``).
+
+        ``{"urdf": file name, "links": {link: [vertex count, xmin, ymin, zmin, xmax, ymax, zmax]}}``
+        for every link with collision geometry, the bounds of its collision vertices in the link
+        frame (metres). :meth:`elcaps.body.BodyModel.check_robot` compares it within
+        :data:`elcaps.body.IDENTITY_TOLERANCE`.
+        """
+        links = {}
+        for link in self.links:
+            v = self._vertices[link]
+            links[link] = [len(v), *(float(x) for x in v.min(axis=0)), *(float(x) for x in v.max(axis=0))]
+        return {"urdf": self.urdf_path.name, "links": links}
 
     def summary(self) -> list[dict]:
         """One row per link with geometry: link, geometry count and kinds, vertex count."""
@@ -239,6 +396,8 @@ def load_robot(
         vertices.setdefault(link, []).append(verts)
         geometries.setdefault(link, []).append(gid)
     links = [link for link in link_parent if link in vertices]
+    if not links:
+        raise NoCollisionGeometryError(str(urdf), _count_visual_links(urdf))
     merged = {}
     for link in links:
         arr = np.ascontiguousarray(np.vstack(vertices[link]))
@@ -249,3 +408,13 @@ def load_robot(
         links=links, link_parent=link_parent, link_joint_type=joint_type, frame_ids=frame_ids,
         _vertices=merged, _geometries=geometries,
     )
+
+
+def _count_visual_links(urdf: Path) -> int:
+    """How many links of ``urdf`` have ``<visual>`` elements (for the no-collision message)."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        return sum(1 for link in ET.parse(urdf).getroot().findall("link") if link.find("visual") is not None)
+    except ET.ParseError:
+        return 0

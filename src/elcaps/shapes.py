@@ -32,22 +32,39 @@ KIND_NAMES = ("sphere", "capsule", "ellipsoid", "elliptical_capsule")
 PACKED_SIZE = 16
 
 
+MAX_EXTENT = 1e4
+"""Metres: the largest coordinate or size a shape accepts (robots are far smaller; beyond this the
+kernels' squared terms lose all precision)."""
+ROTATION_TOLERANCE = 1e-6
+"""Largest accepted entry of |RᵀR − I| for a rotation (it is then re-orthonormalised exactly)."""
+
+
+def _numbers(name: str, value: Any, shape: tuple[int, ...], what: str) -> np.ndarray:
+    """``value`` as a float64 array of ``shape``: finite real numbers only (no strings, booleans)."""
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError):  # ragged nesting
+        raw = None
+    if raw is None or raw.dtype.kind not in "iuf" or raw.shape != shape:
+        raise InvalidValueError(name, value, what)
+    arr = raw.astype(np.float64)
+    if not np.all(np.isfinite(arr)) or np.abs(arr).max(initial=0.0) > MAX_EXTENT:
+        raise InvalidValueError(name, value, f"{what}, finite and within ±{MAX_EXTENT:g} m")
+    return arr
+
+
 def _vec3(name: str, value: Any) -> np.ndarray:
-    arr = np.asarray(value, dtype=np.float64)
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-        raise InvalidValueError(name, value, "3 finite numbers")
-    arr = arr.copy()
+    arr = _numbers(name, value, (3,), "3 numbers")
     arr.flags.writeable = False
     return arr
 
 
 def _rotation(value: Any) -> np.ndarray:
-    arr = np.asarray(value, dtype=np.float64)
-    if arr.shape != (3, 3) or not np.all(np.isfinite(arr)):
-        raise InvalidValueError("rotation", value, "a 3x3 rotation matrix")
-    if np.abs(arr.T @ arr - np.eye(3)).max() > 1e-6 or np.linalg.det(arr) < 0:
+    arr = _numbers("rotation", value, (3, 3), "a 3x3 rotation matrix")
+    if np.abs(arr.T @ arr - np.eye(3)).max() > ROTATION_TOLERANCE or np.linalg.det(arr) < 0:
         raise InvalidValueError("rotation", value.tolist() if hasattr(value, "tolist") else value,
-                                "an orthonormal 3x3 matrix with determinant +1")
+                                f"an orthonormal 3x3 matrix (|RᵀR − I| ≤ {ROTATION_TOLERANCE:g}) "
+                                "with determinant +1")
     # Re-orthonormalise so that the kernels see an exact rotation.
     u, _, vt = np.linalg.svd(arr)
     arr = u @ vt
@@ -56,12 +73,14 @@ def _rotation(value: Any) -> np.ndarray:
 
 
 def _positive(name: str, value: Any, allow_zero: bool = False) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise InvalidValueError(name, value, "a number") from None
-    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
-        raise InvalidValueError(name, value, "a finite number " + (">= 0" if allow_zero else "> 0"))
+    if isinstance(value, np.ndarray) and value.shape == () and value.dtype.kind in "iuf":
+        value = value[()]
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InvalidValueError(name, value, "a number")
+    v = float(value)
+    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero) or v > MAX_EXTENT:
+        raise InvalidValueError(name, value, "a finite number " + (">= 0" if allow_zero else "> 0")
+                                + f" and at most {MAX_EXTENT:g} m")
     return v
 
 
@@ -317,7 +336,23 @@ def shape_from_dict(d: dict[str, Any]) -> Shape:
     missing = [k for k in _FIELDS[kind] if k not in d]
     if missing:
         raise InvalidValueError(f"{kind} keys", sorted(d), "also " + ", ".join(missing))
+    for key in _FIELDS[kind]:
+        _json_numbers(key, d[key])
+        if key in ("radius", "radii") and np.any(np.asarray(d[key]) == 0):
+            raise InvalidValueError(key, d[key], "sizes > 0 (a zero-size shape in a model file is a mistake)")
     return _CLASSES[kind](**{k: d[k] for k in _FIELDS[kind]})
+
+
+def _json_numbers(name: str, value: Any) -> None:
+    """Raise unless every leaf of ``value`` (a number or nested lists) is a real number, not a bool."""
+    stack = [value]
+    while stack:
+        v = stack.pop()
+        if isinstance(v, (list, tuple)):
+            stack.extend(v)
+        elif isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)):
+            raise InvalidValueError(name, value, "numbers only" if v is not value else "a number",
+                                    shown=repr(value) if v is value else f"{value!r} (holds {v!r})")
 
 
 def shape_from_packed(code: int, params: np.ndarray) -> Shape:

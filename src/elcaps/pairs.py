@@ -10,10 +10,13 @@ neutral configuration is ``Default``, one that does not can never collide.
 
 from __future__ import annotations
 
+import hashlib
 import importlib
 import sys
+import warnings
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -105,6 +108,8 @@ def srdf_disabled_pairs(robot: Robot, srdf_path: str | None = None) -> dict[Pair
     path = srdf_path if srdf_path is not None else robot.srdf_path
     if path is None:
         return {}
+    check_srdf(robot, path, stacklevel=4)
+    warn_if_unsafe(path, stacklevel=4)
     idx = _index(robot)
     out: dict[Pair, str] = {}
     for (a, b), reason in read_disabled_pairs(path).items():
@@ -272,6 +277,39 @@ def collisions(robot: Robot, pairs: Sequence[Pair], q: np.ndarray, oracle: str =
 
 
 # -- the generated matrix -----------------------------------------------------------------------
+#: Warning carried by every output of the shapes oracle.
+SHAPES_WARNING = ("oracle 'shapes': the fitted shapes are larger than the meshes, so they can disable a pair "
+                  "whose meshes collide (e.g. as Default); use the meshes oracle for a pair list to rely on")
+
+
+class UnsafeSRDFWarning(UserWarning):
+    """An SRDF switches off link pairs whose meshes are known to collide (an audit found them)."""
+
+
+class SRDFNameWarning(UserWarning):
+    """An SRDF names links or joints the robot does not have; those entries were ignored."""
+
+
+def upper_bound(k: int, n: int, level: float = 0.95) -> float:
+    """One-sided Clopper-Pearson upper bound of a rate seen ``k`` times in ``n`` trials (1.0 if n = 0).
+
+    With ``k = 0`` it is ``1 − (1 − level)^(1/n)``, about ``3/n`` at 95 %.
+    """
+    if n <= 0 or k >= n:
+        return 1.0
+    from scipy.stats import beta
+
+    return float(beta.ppf(level, k + 1, n - k))
+
+
+def direct_adjacent_pairs(robot: Robot) -> list[Pair]:
+    """Parent–child pairs of the link tree where both links have geometry (no link in between)."""
+    idx = _index(robot)
+    found = {ordered_pair(robot, c, p) for c, p in robot.link_parent.items()
+             if p is not None and c in idx and p in idx}
+    return _sort_pairs(robot, found)
+
+
 @dataclass(frozen=True)
 class PairMatrix:
     """A generated collision matrix: active pairs and a reason for every disabled one.
@@ -288,12 +326,18 @@ class PairMatrix:
     never : list[(a, b)]
         Pairs that did not collide in any sample (active unless ``drop_never``).
     collision_rate : dict[(a, b), float]
-        Fraction of samples in collision, for every sampled pair.
+        Fraction of samples in collision, for every sampled pair (disabled ones included).
     samples, seed : int
     oracle : str
-        ``"shapes"`` or ``"meshes"``.
+        ``"meshes"`` (default) or ``"shapes"``.
     always_fraction : float
     drop_never : bool
+    moveit_default : bool
+        MoveIt's rules (``Default`` and adjacency switch a pair off by themselves).
+    kept : dict[(a, b), str]
+        Active pairs a MoveIt rule would have switched off, with why they were kept.
+    warnings : list[str]
+        E.g. :data:`SHAPES_WARNING` for the shapes oracle.
     """
 
     robot: str
@@ -304,14 +348,31 @@ class PairMatrix:
     collision_rate: dict[Pair, float] = field(default_factory=dict)
     samples: int = 0
     seed: int = 0
-    oracle: str = "shapes"
-    always_fraction: float = 0.95
+    oracle: str = "meshes"
+    always_fraction: float = 1.0
     drop_never: bool = False
+    moveit_default: bool = False
+    kept: dict[Pair, str] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
 
     @property
     def n_pairs(self) -> int:
         """Active + disabled."""
         return len(self.active) + len(self.disabled)
+
+    def collisions(self, pair: Pair) -> int:
+        """Samples in which ``pair`` collided."""
+        return round(self.collision_rate.get(pair, 0.0) * self.samples)
+
+    def confidence(self, pair: Pair) -> dict[str, Any]:
+        """The evidence behind a pair's verdict: ``k`` collisions in ``n`` samples, 95 % bounds.
+
+        ``collision_upper95`` bounds the collision rate (≈ 3/n when k = 0); ``free_upper95``
+        bounds the rate of configurations where the pair does not collide (≈ 3/n for ``Always``).
+        """
+        n, k = self.samples, self.collisions(pair)
+        return {"samples": n, "collisions": k, "collision_upper95": upper_bound(k, n),
+                "free_upper95": upper_bound(n - k, n)}
 
     def write_srdf(self, path: str, robot_name: str | None = None):
         """Write the disabled pairs as an SRDF (see :func:`elcaps.srdf.write_srdf`)."""
@@ -320,7 +381,12 @@ class PairMatrix:
         return write_srdf(path, robot_name or self.robot, self.disabled)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready summary: counts, the active list, the disabled list with reasons."""
+        """JSON-ready summary: counts, the active list, the disabled list with reasons and evidence."""
+        def evidence(p: Pair) -> dict[str, Any]:
+            c = self.confidence(p)
+            return {"collisions": c["collisions"], "rate": self.collision_rate.get(p),
+                    "collision_upper95": c["collision_upper95"], "free_upper95": c["free_upper95"]}
+
         return {
             "robot": self.robot,
             "active": len(self.active),
@@ -328,13 +394,19 @@ class PairMatrix:
             "disabled_total": len(self.disabled),
             "never": len(self.never),
             "never_dropped": self.drop_never,
+            "never_collision_upper95": upper_bound(0, self.samples),
             "total": self.n_pairs,
             "samples": self.samples,
             "seed": self.seed,
             "oracle": self.oracle,
             "always_fraction": self.always_fraction,
+            "moveit_default": self.moveit_default,
+            "warnings": list(self.warnings),
             "pairs": [list(p) for p in self.active],
             "disabled_pairs": [[a, b, r] for (a, b), r in self.disabled.items()],
+            "disabled_evidence": [{"pair": list(p), "reason": r, **evidence(p)}
+                                  for p, r in self.disabled.items() if p in self.collision_rate],
+            "kept_active": [{"pair": list(p), "why": why, **evidence(p)} for p, why in self.kept.items()],
         }
 
 
@@ -350,84 +422,90 @@ def _check_args(samples: Any, seed: Any, oracle: Any, always_fraction: Any) -> N
         raise InvalidValueError("always_fraction", always_fraction, "a number in (0, 1]")
 
 
+def _default_q(robot: Robot, default_q: np.ndarray | str | None) -> np.ndarray:
+    if default_q is None:
+        return default_configuration(robot)
+    if isinstance(default_q, str):
+        refs = robot.model.referenceConfigurations
+        if default_q not in refs:
+            names = ", ".join(str(item.key()) for item in refs) or "(none)"
+            raise InvalidValueError("default_q", default_q, f"a reference configuration of the SRDF: {names}")
+        return robot.reference_configuration(default_q)
+    q_arr, single = robot.check_configurations(default_q)
+    if not single:
+        raise InvalidValueError("default_q shape", np.shape(default_q), f"one configuration ({robot.nq},)")
+    return q_arr[0]
+
+
+def _where(at_default: bool, k: int, n: int) -> str:
+    """E.g. "at the default pose and in 6.7 % of samples (267 of 4000)"."""
+    sampled = f"in {100.0 * k / n:.1f} % of samples ({k} of {n})" if n else "(no samples drawn)"
+    return f"at the default pose and {sampled}" if at_default else sampled
+
+
 def generate_pairs(
     robot: Robot,
     body: BodyModel | None = None,
     samples: int = 10_000,
     seed: int = 0,
-    oracle: str = "shapes",
-    always_fraction: float = 0.95,
+    oracle: str = "meshes",
+    always_fraction: float | None = None,
     drop_never: bool = False,
     progress: bool = True,
     user_disabled: Iterable[Sequence[str]] | Mapping[Any, Any] | None = None,
     default_q: np.ndarray | str | None = None,
+    moveit_default: bool = False,
 ) -> PairMatrix:
-    """Generate a collision matrix the way MoveIt's setup assistant does.
+    """Generate a collision matrix with MoveIt's reasons, switching off only pairs that cannot hide a collision.
 
-    Reasons are decided in this order (an earlier one wins):
+    Every candidate pair (all but ``User``) is checked at ``default_q`` and in ``samples`` random
+    configurations (``robot.random_configurations(samples, seed)``); with ``k`` collisions in
+    ``n`` samples a pair is switched off only as:
 
     1. ``User``: the pairs in ``user_disabled``;
-    2. ``Adjacent``: see :func:`adjacent_pairs`;
-    3. ``Default``: colliding at ``default_q``, by default :func:`default_configuration` (the
-       neutral configuration, moved into the joint limits where it lies outside them, as
-       MoveIt's default state);
-    4. ``Rigid``: same joint (:func:`rigid_pairs`) and not colliding at the neutral configuration;
-    5. ``Always``: colliding in at least ``always_fraction`` of ``samples`` random configurations
-       (``robot.random_configurations(samples, seed)``);
-    6. ``Never``: no collision in any of the samples. Reported in ``never``; the pair stays
-       active unless ``drop_never`` (a few more pairs cost the batched checker little, and
-       N samples do not prove a pair can never collide).
+    2. ``Adjacent``: a direct parent–child pair (MoveIt's rule; still sampled, its rate is
+       reported); a pair adjacent only through links without geometry only when ``k = 0``;
+    3. ``Default``: colliding at the default configuration *and* in at least ``always_fraction``
+       of the samples (default: every sample) — the meshes touch by design;
+    4. ``Rigid``: same joint (:func:`rigid_pairs`), not colliding at the default configuration
+       and ``k = 0`` (constant relative pose; with ``samples = 0`` the default pose decides);
+    5. ``Always``: ``k ≥ always_fraction · n`` (default: every sample);
+    6. ``Never``: ``k = 0`` — reported in ``never`` and kept active unless ``drop_never``.
+
+    Any other pair stays active; the ones a MoveIt rule would have switched off are listed in
+    ``kept`` with why (e.g. "collides at the default pose and in 6.7 % of samples — kept active").
+    ``moveit_default=True`` gives MoveIt's rules instead: ``Default`` and every adjacency switch a
+    pair off by themselves, rigid pairs are off, and ``always_fraction`` defaults to 0.95.
 
     Parameters
     ----------
     robot : the robot.
-    body : fitted shapes for ``oracle="shapes"`` (``elcaps.fitting.fit(robot)`` with its default pairs if None);
-        its own pair list is ignored (all candidate pairs are sampled).
-    samples : number of random configurations (0: no ``Always``/``Never``).
+    body : fitted shapes for ``oracle="shapes"`` (``elcaps.fitting.fit(robot)`` if None).
+    samples : number of random configurations (0: only the structural and default-pose rules).
     seed : the random configurations' seed; the same seed gives the same matrix.
-    oracle : ``"shapes"`` (the batched checker on the fitted shapes) or ``"meshes"`` (coal on
-        the collision meshes through Pinocchio, what MoveIt does).
-    always_fraction : threshold for ``Always``, in (0, 1].
+    oracle : ``"meshes"`` (default: coal on the collision meshes, as MoveIt) or ``"shapes"``
+        (the fitted shapes: quicker, but it can disable pairs whose meshes collide; the matrix
+        then carries :data:`SHAPES_WARNING`).
+    always_fraction : threshold for ``Always`` / ``Default``, in (0, 1] (default 1.0; 0.95 with
+        ``moveit_default``).
     drop_never : disable ``Never`` pairs too.
     progress : a tqdm progress bar on stderr.
     user_disabled : pairs to disable with reason ``User``.
-    default_q : the configuration that decides ``Default``: (nq,) values, the name of one of the
-        SRDF's reference configurations (e.g. ``"half_sitting"``), or None for
+    default_q : (nq,) values, the name of an SRDF reference configuration, or None for
         :func:`default_configuration`.
+    moveit_default : MoveIt's rules, for a matrix identical to MoveIt's setup assistant's.
 
     Returns
     -------
     PairMatrix
     """
+    if always_fraction is None:
+        always_fraction = 0.95 if moveit_default else 1.0
     _check_args(samples, seed, oracle, always_fraction)
     _check_body(robot, body)
-    if default_q is None:
-        q_default = default_configuration(robot)
-    elif isinstance(default_q, str):
-        refs = robot.model.referenceConfigurations
-        if default_q not in refs:
-            names = ", ".join(str(item.key()) for item in refs) or "(none)"
-            raise InvalidValueError("default_q", default_q, f"a reference configuration of the SRDF: {names}")
-        q_default = robot.reference_configuration(default_q)
-    else:
-        q_arr, single = robot.check_configurations(default_q)
-        if not single:
-            raise InvalidValueError("default_q shape", np.shape(default_q), f"one configuration ({robot.nq},)")
-        q_default = q_arr[0]
+    q_default = _default_q(robot, default_q)
     samples, seed = int(samples), int(seed)
     user = [ordered_pair(robot, *_two(p)) for p in (user_disabled or ())]
-
-    pairs = all_pairs(robot)
-    reason: dict[Pair, str] = {}
-    for p in user:
-        reason.setdefault(p, "User")
-    for p in adjacent_pairs(robot):
-        reason.setdefault(p, "Adjacent")
-
-    def run(cands: list[Pair], q: np.ndarray, desc: str) -> np.ndarray:
-        if oracle == "meshes":
-            return mesh_collisions(robot, cands, q, progress=progress, desc=desc)
-        return shape_collisions(robot, checker_body, cands, q, progress=progress, desc=desc)
 
     checker_body = body
     if oracle == "shapes" and body is None:
@@ -435,48 +513,85 @@ def generate_pairs(
 
         checker_body = fit(robot)
 
-    cands = [p for p in pairs if p not in reason]
-    if cands:
-        hit0 = run(cands, q_default[None, :], "default configuration")[0]
-        for p, h in zip(cands, hit0, strict=True):
-            if h:
-                reason[p] = "Default"
-    for p in rigid_pairs(robot):
-        reason.setdefault(p, "Rigid")
+    def run(cands: list[Pair], q: np.ndarray, desc: str) -> np.ndarray:
+        if oracle == "meshes":
+            return mesh_collisions(robot, cands, q, progress=progress, desc=desc)
+        return shape_collisions(robot, checker_body, cands, q, progress=progress, desc=desc)
 
+    pairs = all_pairs(robot)
+    reason: dict[Pair, str] = {}
+    for p in user:
+        reason.setdefault(p, "User")
     cands = [p for p in pairs if p not in reason]
-    never: list[Pair] = []
-    rate: dict[Pair, float] = {}
+    at_default = dict(zip(cands, run(cands, q_default[None, :], "default configuration")[0], strict=True)) \
+        if cands else {}
+    count: dict[Pair, int] = {}
     if cands and samples > 0:
-        Q = robot.random_configurations(samples, seed=seed)
-        hits = run(cands, Q, f"{robot.name} pairs ({oracle})")
-        counts = hits.sum(axis=0)
-        for p, c in zip(cands, counts, strict=True):
-            rate[p] = float(c) / samples
-            if c >= always_fraction * samples:
-                reason[p] = "Always"
-            elif c == 0:
-                never.append(p)
-                if drop_never:
-                    reason[p] = "Never"
+        hits = run(cands, robot.random_configurations(samples, seed=seed), f"{robot.name} pairs ({oracle})")
+        count = {p: int(c) for p, c in zip(cands, hits.sum(axis=0), strict=True)}
+    rate = {p: k / samples for p, k in count.items()}
+    decide = _moveit_rules if moveit_default else _safe_rules
+    kept = decide(robot, cands, at_default, count, samples, float(always_fraction), reason)
 
+    never = [p for p in cands if p not in reason and samples > 0 and count[p] == 0]
+    if drop_never:
+        for p in never:
+            reason[p] = "Never"
     disabled = {p: reason[p] for p in pairs if p in reason}
     counts_by_reason = {r: 0 for r in REASONS}
     for r in disabled.values():
         counts_by_reason[r] += 1
     return PairMatrix(
-        robot=robot.name,
-        active=[p for p in pairs if p not in reason],
-        disabled=disabled,
-        reasons=counts_by_reason,
-        never=never,
-        collision_rate=rate,
-        samples=samples,
-        seed=seed,
-        oracle=oracle,
-        always_fraction=float(always_fraction),
-        drop_never=bool(drop_never),
+        robot=robot.name, active=[p for p in pairs if p not in reason], disabled=disabled,
+        reasons=counts_by_reason, never=never, collision_rate=rate, samples=samples, seed=seed,
+        oracle=oracle, always_fraction=float(always_fraction), drop_never=bool(drop_never),
+        moveit_default=bool(moveit_default), kept={p: kept[p] for p in pairs if p in kept},
+        warnings=[SHAPES_WARNING] if oracle == "shapes" else [],
     )
+
+
+def _moveit_rules(robot: Robot, cands: list[Pair], at_default: Mapping[Pair, bool], count: Mapping[Pair, int],
+                  n: int, always_fraction: float, reason: dict[Pair, str]) -> dict[Pair, str]:
+    """MoveIt's setup assistant: adjacency, then Default, Rigid, Always; fills ``reason``."""
+    adjacent = set(adjacent_pairs(robot))
+    rigid = set(rigid_pairs(robot))
+    for p in cands:
+        if p in adjacent:
+            reason[p] = "Adjacent"
+        elif at_default[p]:
+            reason[p] = "Default"
+        elif p in rigid:
+            reason[p] = "Rigid"
+        elif n > 0 and count[p] >= always_fraction * n:
+            reason[p] = "Always"
+    return {}
+
+
+def _safe_rules(robot: Robot, cands: list[Pair], at_default: Mapping[Pair, bool], count: Mapping[Pair, int],
+                n: int, always_fraction: float, reason: dict[Pair, str]) -> dict[Pair, str]:
+    """The rules of :func:`generate_pairs`; fills ``reason``, returns the kept pairs with why."""
+    direct = set(direct_adjacent_pairs(robot))
+    through_gap = set(adjacent_pairs(robot)) - direct
+    rigid = set(rigid_pairs(robot))
+    kept: dict[Pair, str] = {}
+    for p in cands:
+        k = count.get(p, 0)
+        always = n > 0 and k >= always_fraction * n
+        if p in direct:
+            reason[p] = "Adjacent"
+        elif always:
+            reason[p] = "Default" if at_default[p] else "Always"
+        elif p in through_gap or p in rigid:
+            what = "adjacent only through links without geometry" if p in through_gap else "rigid pair"
+            if not at_default[p] and k == 0 and (n > 0 or p not in through_gap):
+                reason[p] = "Adjacent" if p in through_gap else "Rigid"
+            elif n == 0 and p in rigid and p not in through_gap:
+                reason[p] = "Default"  # constant relative pose: in contact at the default pose is in contact always
+            else:
+                kept[p] = f"{what}, collides {_where(at_default[p], k, n)} — kept active"
+        elif at_default[p]:
+            kept[p] = (f"collides {_where(True, k, n)} — kept active; the default pose is itself in collision")
+    return kept
 
 
 def _two(p: Any) -> tuple[str, str]:
@@ -521,3 +636,219 @@ def compare_with_srdf(robot: Robot, matrix: PairMatrix, srdf_path: str | None = 
         "only_ours_by_reason": by_ours, "only_theirs_by_reason": by_theirs,
         "only_ours_pairs": only_ours, "only_theirs_pairs": only_theirs,
     }
+
+
+# -- auditing a pair list -----------------------------------------------------------------------
+#: Seed of :func:`audit_pairs`' fresh sample (not :func:`generate_pairs`' default seed 0).
+AUDIT_SEED = 1
+
+
+@dataclass(frozen=True)
+class PairAudit:
+    """How often each switched-off pair collides on the meshes in a fresh sample.
+
+    Attributes
+    ----------
+    robot : str
+    source : str
+        Where the pair list came from (an SRDF path, "generated", "given").
+    samples, seed : int
+    reasons : dict[(a, b), str]
+        Every audited (switched-off) pair -> its reason ("" when none given), ``robot.links`` order.
+    collisions : dict[(a, b), int]
+        Samples in which the pair's meshes collide.
+    adjacent : list[(a, b)]
+        The audited pairs that are direct parent–child pairs (MoveIt's rule keeps them off).
+    """
+
+    robot: str
+    source: str
+    samples: int
+    seed: int
+    reasons: dict[Pair, str]
+    collisions: dict[Pair, int]
+    adjacent: list[Pair] = field(default_factory=list)
+
+    def rate(self, pair: Pair) -> float:
+        return self.collisions[pair] / self.samples if self.samples else 0.0
+
+    @property
+    def unsafe(self) -> list[Pair]:
+        """Switched-off pairs that collide in some but not all samples, direct adjacency aside.
+
+        A collision of such a pair is one that a checker using the list misses.
+        """
+        adj = set(self.adjacent)
+        return [p for p, k in self.collisions.items() if 0 < k < self.samples and p not in adj]
+
+    @property
+    def in_contact(self) -> list[Pair]:
+        """Switched-off pairs (direct adjacency aside) colliding in every sample: touching by design."""
+        adj = set(self.adjacent)
+        return [p for p, k in self.collisions.items() if self.samples and k == self.samples and p not in adj]
+
+    @property
+    def adjacent_colliding(self) -> list[Pair]:
+        """Direct parent–child pairs that collide in some but not all samples (reported, kept off)."""
+        return [p for p in self.adjacent if 0 < self.collisions[p] < self.samples]
+
+    @property
+    def safe(self) -> bool:
+        return not self.unsafe
+
+    def to_dict(self) -> dict[str, Any]:
+        def row(p: Pair) -> dict[str, Any]:
+            k = self.collisions[p]
+            return {"pair": list(p), "reason": self.reasons[p], "collisions": k, "rate": self.rate(p),
+                    "collision_upper95": upper_bound(k, self.samples)}
+
+        return {
+            "robot": self.robot, "source": self.source, "samples": self.samples, "seed": self.seed,
+            "audited": len(self.reasons), "safe": self.safe,
+            "unsafe": [row(p) for p in sorted(self.unsafe, key=lambda p: -self.collisions[p])],
+            "in_contact": [row(p) for p in self.in_contact],
+            "adjacent": len(self.adjacent),
+            "adjacent_colliding": [row(p) for p in self.adjacent_colliding],
+            "never_collision_upper95": upper_bound(0, self.samples),
+            "pairs": [row(p) for p in self.reasons],
+        }
+
+    def lines(self) -> list[str]:
+        """A few lines of text: the unsafe pairs with their rates first."""
+        n = self.samples
+        out = [f"{self.robot}: audit of {len(self.reasons)} switched-off pairs ({self.source}) on the meshes, "
+               f"{n} fresh configurations (seed {self.seed})"]
+        bad = sorted(self.unsafe, key=lambda p: -self.collisions[p])
+        if bad:
+            out.append(f"UNSAFE: {len(bad)} switched-off pairs collide on the meshes (their collisions are missed):")
+            for p in bad:
+                k = self.collisions[p]
+                out.append(f"  {p[0]} – {p[1]} ({self.reasons[p] or 'no reason'}): {k} of {n} "
+                           f"({100 * k / n:.2f} %)")
+        else:
+            out.append(f"no switched-off pair collides on the meshes (95 % upper bound of each rate "
+                       f"{100 * upper_bound(0, n):.3f} %) apart from those below")
+        out.append(f"in contact in every sample (touching by design): {len(self.in_contact)}")
+        adj = self.adjacent_colliding
+        out.append(f"direct parent–child pairs (off by MoveIt's rule): {len(self.adjacent)}, of which "
+                   f"{len(adj)} collide in some samples"
+                   + (": " + ", ".join(f"{a}–{b} {100 * self.rate((a, b)):.1f} %" for a, b in adj[:8])
+                      + (" …" if len(adj) > 8 else "") if adj else ""))
+        return out
+
+
+def audit_pairs(robot: Robot, disabled: Mapping[Any, str] | Iterable[Sequence[str]], samples: int = 20_000,
+                seed: int = AUDIT_SEED, progress: bool = False, source: str = "given") -> PairAudit:
+    """Check every switched-off pair on the meshes (coal) in ``samples`` fresh random configurations.
+
+    Parameters
+    ----------
+    robot : the robot.
+    disabled : {(a, b): reason} (e.g. :func:`srdf_disabled_pairs` or ``PairMatrix.disabled``) or
+        pairs; pairs naming links without collision geometry are left out.
+    samples : N configurations, ``robot.random_configurations(N, seed)``.
+    seed : their seed (default :data:`AUDIT_SEED`, another sample than :func:`generate_pairs`').
+
+    Returns
+    -------
+    PairAudit
+        ``.unsafe`` names the pairs that collide in some samples (direct adjacency aside).
+    """
+    _check_args(samples, seed, "meshes", 1.0)
+    if samples < 1:
+        raise InvalidValueError("samples", samples, "at least 1")
+    items = disabled.items() if isinstance(disabled, Mapping) else ((p, "") for p in disabled)
+    idx = _index(robot)
+    reasons: dict[Pair, str] = {}
+    for p, r in items:
+        a, b = _two(p)
+        if a in idx and b in idx and a != b:
+            reasons.setdefault(ordered_pair(robot, a, b), str(r or ""))
+    reasons = {p: reasons[p] for p in _sort_pairs(robot, reasons)}
+    pairs = list(reasons)
+    hits = mesh_collisions(robot, pairs, robot.random_configurations(int(samples), seed=int(seed)),
+                           progress=progress, desc=f"{robot.name} audit (meshes)") if pairs else np.zeros((0, 0))
+    counts = {p: int(c) for p, c in zip(pairs, hits.sum(axis=0), strict=True)} if pairs else {}
+    direct = set(direct_adjacent_pairs(robot))
+    result = PairAudit(robot=robot.name, source=source, samples=int(samples), seed=int(seed), reasons=reasons,
+                       collisions=counts, adjacent=[p for p in pairs if p in direct])
+    return result
+
+
+# -- what is known about shipped SRDFs ----------------------------------------------------------
+#: Audits of SRDF files, keyed by the SHA-256 of the file's bytes: {pair: collision rate} of the
+#: pairs the file switches off that collide on the meshes. Measured with
+#: ``elcaps pairs ROBOT --audit --audit-samples 20000`` (seed 1); see docs/pairs.md.
+KNOWN_UNSAFE_SRDF: dict[str, dict[str, Any]] = {}
+
+
+def file_digest(path: str | Path) -> str:
+    """SHA-256 of a file's bytes (hex)."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def known_unsafe_pairs(srdf_path: str | Path) -> dict[Pair, float]:
+    """{(a, b): rate} of the pairs an SRDF switches off that an earlier audit saw collide ({} if unknown)."""
+    try:
+        entry = KNOWN_UNSAFE_SRDF.get(file_digest(srdf_path))
+    except OSError:
+        return {}
+    if not entry:
+        return {}
+    return {(a, b): float(r) for a, b, r in entry["unsafe"]}
+
+
+def warn_if_unsafe(srdf_path: str | Path, stacklevel: int = 3) -> dict[Pair, float]:
+    """Warn (:class:`UnsafeSRDFWarning`) when an SRDF is known to switch off colliding pairs; return them."""
+    bad = known_unsafe_pairs(srdf_path)
+    if bad:
+        entry = KNOWN_UNSAFE_SRDF[file_digest(srdf_path)]
+        names = ", ".join(f"{a}–{b} ({100 * r:.1f} %)" for (a, b), r in bad.items())
+        warnings.warn(
+            f"{srdf_path} switches off {len(bad)} link pairs whose meshes collide (audit of {entry['samples']} "
+            f"configurations, seed {entry['seed']}): {names}; their collisions are missed. "
+            f"Generate pairs with `elcaps pairs {entry['robot']} --srdf-out FILE` or accept the risk.",
+            UnsafeSRDFWarning, stacklevel=stacklevel)
+    return bad
+
+
+def check_srdf(robot: Robot, srdf_path: str | Path | None = None, stacklevel: int = 3) -> dict[str, list[str]]:
+    """Compare an SRDF's names with the robot's; raise on another robot's SRDF, warn on unknown names.
+
+    - every ``<disable_collisions>`` link unknown to the URDF (and at least one entry): the SRDF
+      is another robot's — :class:`MalformedSRDFError`;
+    - some unknown links, or a ``<group_state>`` naming a joint the model lacks: a
+      :class:`SRDFNameWarning` naming what was ignored.
+    Links of the URDF without collision geometry are not unknown (such entries disable nothing).
+
+    Returns
+    -------
+    dict with ``unknown_links`` and ``unknown_joints`` (``"state: joint"``), sorted.
+    """
+    from .errors import MalformedSRDFError
+    from .srdf import read_disabled_pairs, read_group_state_joints
+
+    path = srdf_path if srdf_path is not None else robot.srdf_path
+    if path is None:
+        return {"unknown_links": [], "unknown_joints": []}
+    entries = read_disabled_pairs(path)
+    known_links = set(robot.link_parent) | set(robot.links)
+    named = {link for pair in entries for link in pair}
+    unknown = sorted(named - known_links)
+    if entries and named and not named & known_links:
+        raise MalformedSRDFError(str(path), f"none of its {len(named)} link names is a link of {robot.name} "
+                                            f"(e.g. {unknown[0]}): an SRDF for another robot?")
+    joints = set(robot.model.names)
+    unknown_joints = sorted(f"{state}: {j}" for state, names in read_group_state_joints(path).items()
+                            for j in names if j not in joints)
+    if unknown or unknown_joints:
+        parts = []
+        if unknown:
+            parts.append(f"{len(unknown)} unknown links ({', '.join(unknown[:6])}{' …' if len(unknown) > 6 else ''}); "
+                         f"their <disable_collisions> entries were ignored")
+        if unknown_joints:
+            parts.append(f"group states with unknown joints ({', '.join(unknown_joints[:6])}"
+                         f"{' …' if len(unknown_joints) > 6 else ''}); those values were ignored")
+        warnings.warn(f"{path} does not match {robot.name}: " + "; ".join(parts), SRDFNameWarning,
+                      stacklevel=stacklevel)
+    return {"unknown_links": unknown, "unknown_joints": unknown_joints}

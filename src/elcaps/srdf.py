@@ -32,12 +32,7 @@ def read_disabled_pairs(srdf_path: str | os.PathLike) -> dict[tuple[str, str], s
     MalformedSRDFError : the file is not XML, or an entry lacks ``link1``/``link2``.
     """
     path = Path(srdf_path)
-    if not path.is_file():
-        raise RobotFileNotFoundError(str(path), "SRDF file")
-    try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as exc:
-        raise MalformedSRDFError(str(path), str(exc)) from None
+    root = _root(path)
     out: dict[tuple[str, str], str] = {}
     seen: set[frozenset[str]] = set()
     for elem in root.iter("disable_collisions"):
@@ -50,6 +45,33 @@ def read_disabled_pairs(srdf_path: str | os.PathLike) -> dict[tuple[str, str], s
         seen.add(key)
         out[(a, b)] = elem.get("reason", "")
     return out
+
+
+def read_group_state_joints(srdf_path: str | os.PathLike) -> dict[str, list[str]]:
+    """``<group_state name=>`` -> the joint names of its ``<joint name=>`` entries, as written.
+
+    Raises
+    ------
+    RobotFileNotFoundError, MalformedSRDFError : as :func:`read_disabled_pairs`.
+    """
+    root = _root(srdf_path)
+    out: dict[str, list[str]] = {}
+    for state in root.iter("group_state"):
+        name = state.get("name") or "(unnamed)"
+        out.setdefault(name, []).extend(j.get("name") or "(unnamed)" for j in state.iter("joint"))
+    return out
+
+
+def _root(srdf_path: str | os.PathLike) -> ET.Element:
+    path = Path(srdf_path)
+    if not path.is_file():
+        raise RobotFileNotFoundError(str(path), "SRDF file")
+    try:
+        return ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise MalformedSRDFError(str(path), str(exc)) from None
+    except (ValueError, LookupError, UnicodeError) as exc:  # e.g. an unknown encoding in the declaration
+        raise MalformedSRDFError(str(path), f"{type(exc).__name__}: {exc}") from None
 
 
 def srdf_text(robot_name: str, disabled: Mapping[tuple[str, str], str]) -> str:

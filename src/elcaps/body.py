@@ -87,7 +87,7 @@ class BodyModel:
         return BodyModel(self.robot, self.urdf, list(self.shapes), list(self.pairs), dict(self.fit),
                          dict(self.extra), robot.geometry_identity())
 
-    def check_robot(self, robot: Any, source: str = "model") -> str | None:
+    def check_robot(self, robot: Any, source: str = "<model>") -> str | None:
         """Check the model belongs to ``robot``: its links, then its URDF's collision geometry.
 
         Raises :class:`UnknownLinkError` if a shape or pair names a link the robot lacks, and
@@ -125,7 +125,7 @@ class BodyModel:
                                          f"{rec[0]} when fitted to {self.urdf_identity['urdf']}")
             worst = max(abs(x - y) for x, y in zip(rec[1:], now[1:], strict=True))
             if worst > IDENTITY_TOLERANCE:
-                raise ModelMismatchError(source, urdf, f"link {link!r}'s collision geometry bounds moved by "
+                raise ModelMismatchError(source, urdf, f"link {link!r}: collision geometry bounds moved by "
                                          f"{worst:.3g} m since the fit (tolerance {IDENTITY_TOLERANCE:g} m)")
         return None
 

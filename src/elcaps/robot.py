@@ -237,7 +237,8 @@ class Robot:
             finite = math.isfinite(sum(values))  # nan and inf propagate through the sum
         else:
             values = None
-            finite = math.isfinite(arr.sum())
+            with np.errstate(over="ignore", invalid="ignore"):
+                finite = math.isfinite(arr.sum())
         if not finite and not np.all(np.isfinite(arr)):  # a huge finite sum can overflow: re-check
             bad = tuple(int(x) for x in np.argwhere(~np.isfinite(arr))[0])
             where = f"q[{bad[1]}]" if single else f"q[{bad[0]}, {bad[1]}]"

@@ -331,7 +331,7 @@ def shape_from_dict(d: dict[str, Any]) -> Shape:
     if not isinstance(d, dict):
         raise InvalidValueError("shape", d, "a dict with a 'shape' key")
     kind = d.get("shape")
-    if kind not in _CLASSES:
+    if not isinstance(kind, str) or kind not in _CLASSES:
         raise InvalidValueError("shape", kind, "one of " + ", ".join(_CLASSES))
     missing = [k for k in _FIELDS[kind] if k not in d]
     if missing:

@@ -12,7 +12,9 @@ from .common import (
     format_table,
     load_robot_from_args,
     model_file,
+    positive_int,
     print_json,
+    seed,
 )
 
 
@@ -23,13 +25,13 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "same fitted shapes, and MuJoCo on the same circular capsules, on the same random "
                     "configurations and active pairs. Prints µs per configuration and the ratio to elcaps.")
     add_robot_argument(p)
-    p.add_argument("--samples", type=int, default=10000,
+    p.add_argument("--samples", type=positive_int, default=10000,
                    help="configurations of the batched rows and of MuJoCo (default: 10000)")
-    p.add_argument("--slow-samples", type=int, default=200,
+    p.add_argument("--slow-samples", type=positive_int, default=200,
                    help="configurations of the coal rows and of the single-call rows (default: 200)")
-    p.add_argument("--mesh-distance-samples", type=int, default=3,
+    p.add_argument("--mesh-distance-samples", type=positive_int, default=3,
                    help="configurations of coal computeDistances on the meshes (~0.2 s each on Talos; default: 3)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the configurations (default: 0)")
+    p.add_argument("--seed", type=seed, default=0, help="seed of the configurations, an integer >= 0 (default: 0)")
     p.add_argument("--capsules", default=None, metavar="FILE",
                    help="circular-capsule model (default: fit shapes=capsule, one capsule per link)")
     p.add_argument("--model", default=None, metavar="FILE",
@@ -43,11 +45,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..bench import run_benchmark
     from ..body import BodyModel
-    from ..errors import InvalidValueError
 
-    for name in ("samples", "slow_samples", "mesh_distance_samples"):
-        if getattr(args, name) < 1:
-            raise InvalidValueError("--" + name.replace("_", "-"), getattr(args, name), "a positive integer")
     robot = load_robot_from_args(args)
 
     def log(msg: str) -> None:

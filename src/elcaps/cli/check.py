@@ -7,7 +7,6 @@ import sys
 
 import numpy as np
 
-from ..errors import InvalidValueError
 from .common import (
     SHIPPED_HELP,
     add_json_argument,
@@ -15,7 +14,11 @@ from .common import (
     format_table,
     load_robot_from_args,
     model_file,
+    non_negative_float,
+    parse_configuration,
+    positive_int,
     print_json,
+    seed,
 )
 
 
@@ -31,22 +34,36 @@ def register(sub: argparse._SubParsersAction) -> None:
     group.add_argument("--q", default=None, metavar="V1,V2,...",
                        help="one configuration: nq comma-separated numbers in Pinocchio order "
                             "(write --q=-0.1,... when the first value is negative)")
-    group.add_argument("--random", type=int, default=None, metavar="N",
+    group.add_argument("--random", type=positive_int, default=None, metavar="N",
                        help="N random configurations within the joint limits (default: 5)")
-    p.add_argument("--seed", type=int, default=0, help="seed of --random (default: 0)")
+    p.add_argument("--seed", type=seed, default=0, help="seed of --random, an integer >= 0 (default: 0)")
     p.add_argument("--method", choices=("exact", "paper"), default="exact",
                    help="collision decision: exact distances (default) or the paper's test")
-    p.add_argument("--cutoff", type=float, default=None, metavar="METRES",
-                   help="report min(distance, METRES): pairs farther apart are not computed exactly")
+    p.add_argument("--cutoff", type=non_negative_float, default=None, metavar="METRES",
+                   help="report min(distance, METRES), METRES >= 0: pairs farther apart are not computed "
+                        "exactly")
     add_json_argument(p)
     p.set_defaults(func=run)
 
 
-def _parse_q(text: str) -> np.ndarray:
-    try:
-        return np.array([float(v) for v in text.replace(" ", "").split(",") if v != ""], dtype=np.float64)
-    except ValueError:
-        raise InvalidValueError("--q", text, "comma-separated numbers") from None
+def active_pairs(robot, body, args: argparse.Namespace) -> tuple[list[tuple[str, str]], str]:
+    """The pairs ``check`` uses and where they come from, in words.
+
+    ``--srdf FILE`` given: the SRDF's matrix (``elcaps.pairs.default_pairs``: every link pair minus
+    the adjacent, the rigid and the SRDF's ``<disable_collisions>``), whatever the model holds;
+    otherwise the model's own pairs (those it was fitted with).
+    """
+    if args.srdf is not None:
+        from ..pairs import default_pairs
+
+        pairs = default_pairs(robot)
+        held = f"the model holds {len(body.pairs)}" if args.model else "the model was fitted with them"
+        return pairs, (f"from the SRDF {args.srdf}: all link pairs minus adjacent, rigid and its "
+                       f"disable_collisions; {held}")
+    if args.model:
+        return [tuple(p) for p in body.pairs], f"the model's, from {model_file(args.model, robot)}"
+    srdf = f"the SRDF {robot.srdf_path}" if robot.srdf_path is not None else "no SRDF"
+    return [tuple(p) for p in body.pairs], f"the default pairs fitted now ({srdf})"
 
 
 def run(args: argparse.Namespace) -> int:
@@ -55,15 +72,10 @@ def run(args: argparse.Namespace) -> int:
 
     robot = load_robot_from_args(args)
     if args.q is not None:
-        q = _parse_q(args.q)[None, :]
+        q = parse_configuration(args.q, robot)[None, :]
     else:
-        n = 5 if args.random is None else args.random
-        if n < 1:
-            raise InvalidValueError("--random", n, "a positive integer")
-        q = robot.random_configurations(n, seed=args.seed)
+        q = robot.random_configurations(5 if args.random is None else args.random, seed=args.seed)
     q, _ = robot.check_configurations(q)  # bad input fails before any fitting
-    if args.cutoff is not None and not np.isfinite(args.cutoff):
-        raise InvalidValueError("--cutoff", args.cutoff, "a finite number of metres")
     if args.model:
         body = BodyModel.load(model_file(args.model, robot), robot_links=robot.links)
     else:
@@ -72,6 +84,9 @@ def run(args: argparse.Namespace) -> int:
         if not args.json:
             print(f"fitting {robot.name} (use --model FILE to skip this)...", file=sys.stderr)
         body = fit(robot)
+    pairs, source = active_pairs(robot, body, args)
+    if sorted(pairs) != sorted(map(tuple, body.pairs)):
+        body = body.with_pairs(pairs)
     checker = Checker(robot, body, method=args.method)
     d = checker.distances(q, cutoff=args.cutoff)
     hit = checker.in_collision(q)
@@ -79,11 +94,12 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json({
             "robot": robot.name, "method": args.method, "cutoff": args.cutoff, "configurations": q,
-            "pairs": [list(p) for p in checker.pairs], "distances": d, "in_collision": hit,
-            "min_distance": d.min(axis=1, initial=np.inf),
+            "pairs": [list(p) for p in checker.pairs], "pairs_source": source, "distances": d,
+            "in_collision": hit, "min_distance": d.min(axis=1, initial=np.inf),
         })
         return 0
-    print(f"{robot.name}: {checker.n_pairs} active pairs, {len(body.shapes)} shapes, method {args.method}")
+    print(f"{robot.name}: checking {checker.n_pairs} active link pairs ({source}), {len(body.shapes)} shapes, "
+          f"method {args.method}")
     rows = []
     for k in range(len(q)):
         row = {"config": k, "in_collision": "yes" if hit[k] else "no"}

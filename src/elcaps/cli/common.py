@@ -14,7 +14,100 @@ import numpy as np
 
 from ..atomic import OutputPathError, probe_writable_folder
 
-__all__ = ["OutputPathError", "check_output_dir", "check_output_file"]
+__all__ = [
+    "OutputPathError", "check_output_dir", "check_output_file", "finite_float", "non_negative_float",
+    "non_negative_int", "positive_float", "positive_int", "seed",
+]
+
+
+# -- argparse ``type=`` functions: one rule per kind of value, one message per rule ---------------
+# argparse prints "elcaps CMD: error: argument --FLAG: <message>", so the flag is named as typed.
+def _integer(text: str, expected: str) -> int:
+    try:
+        return int(text.strip())
+    except (ValueError, AttributeError):
+        raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
+
+
+def positive_int(text: str) -> int:
+    """An integer >= 1 (counts of samples, configurations, shapes)."""
+    expected = "a positive integer (1, 2, ...)"
+    value = _integer(text, expected)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
+    return value
+
+
+def non_negative_int(text: str) -> int:
+    """An integer >= 0 (rounds, optional counts)."""
+    expected = "a non-negative integer (0, 1, 2, ...)"
+    value = _integer(text, expected)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
+    return value
+
+
+def seed(text: str) -> int:
+    """A random seed: an integer >= 0 (numpy's rule for ``default_rng`` seeds)."""
+    expected = "a non-negative integer seed (numpy's rule)"
+    value = _integer(text, expected)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
+    return value
+
+
+def _float(text: str, expected: str) -> float:
+    try:
+        value = float(text)
+    except (ValueError, TypeError):
+        raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
+    return value
+
+
+def finite_float(text: str) -> float:
+    """A finite number (no nan, no inf)."""
+    return _float(text, "a finite number")
+
+
+def non_negative_float(text: str) -> float:
+    """A finite number >= 0 (metres of margin, cutoff)."""
+    expected = "a finite number >= 0"
+    value = _float(text, expected)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """A finite number > 0 (steps)."""
+    expected = "a finite number > 0"
+    value = _float(text, expected)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
+    return value
+
+
+def parse_configuration(text: str, robot, flag: str = "--q") -> np.ndarray:
+    """A ``--q`` value, comma-separated numbers, as a checked (nq,) configuration of ``robot``.
+
+    Raises :class:`~elcaps.errors.InvalidValueError` naming ``flag`` when a value is not a finite
+    number or the count is not ``robot.nq`` ("needs 9 values (nq of panda), got 3").
+    """
+    from ..errors import InvalidValueError
+
+    parts = [v for v in text.replace(" ", "").split(",") if v != ""]
+    expected = f"{robot.nq} comma-separated numbers (nq of {robot.name})"
+    try:
+        values = np.array([float(v) for v in parts], dtype=np.float64)
+    except ValueError:
+        raise InvalidValueError(flag, text, expected) from None
+    if len(values) != robot.nq:
+        raise InvalidValueError(flag, text, f"{expected}; got {len(values)} value{'s' * (len(values) != 1)}")
+    if not np.all(np.isfinite(values)):
+        raise InvalidValueError(flag, text, f"{expected}, all finite")
+    return values
 
 
 def check_output_file(path: str, flag: str) -> Path:

@@ -5,22 +5,20 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..errors import InvalidValueError
-from .common import add_json_argument, format_table, print_json
+from .common import add_json_argument, check_output_dir, format_table, positive_int, print_json, seed
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("demo", help="the main job on Talos: fit, check a batch, short validation, a picture")
     p.add_argument("--robot", default="talos", help="robot to run the demo on (default: talos)")
-    p.add_argument("--samples", type=int, default=10_000, help="configurations checked in one batch (10000)")
-    p.add_argument("--validate-samples", type=int, default=1000,
+    p.add_argument("--samples", type=positive_int, default=10_000, help="configurations checked in one batch (10000)")
+    p.add_argument("--validate-samples", type=positive_int, default=1000,
                    help="configurations compared with coal on the meshes (1000)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the random configurations")
+    p.add_argument("--seed", type=seed, default=0, help="seed of the random configurations, an integer >= 0")
     p.add_argument("--out", default="elcaps-demo", metavar="DIR",
                    help="folder for the fitted model and the picture (default: ./elcaps-demo)")
     p.add_argument("--no-picture", action="store_true", help="skip the picture")
@@ -47,9 +45,7 @@ def run(args: argparse.Namespace) -> int:
     from ..robot import load_robot
     from ..validate import validate_models
 
-    for name in ("samples", "validate_samples"):
-        if getattr(args, name) < 1:
-            raise InvalidValueError(f"--{name.replace('_', '-')}", getattr(args, name), "a positive integer")
+    out_dir = check_output_dir(args.out, "--out")  # before the fit, not at the first write
     out: dict[str, Any] = {}
     robot = load_robot(args.robot)
     n_vertices = sum(len(robot.vertices(link)) for link in robot.links)
@@ -63,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     capsules = fit(robot, shapes="capsule", pairs=body.pairs)
     capsule_fit_s = time.perf_counter() - t0
-    model_path = body.save(Path(args.out) / f"{robot.name}.json")
+    model_path = body.save(out_dir / f"{robot.name}.json")
     kinds: dict[str, int] = {}
     for s in body.shapes:
         kinds[s.shape.kind] = kinds.get(s.shape.kind, 0) + 1
@@ -119,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_picture:
         from ..render import render
 
-        picture = render(robot, body, q_post, Path(args.out) / f"{robot.name}.png",
+        picture = render(robot, body, q_post, out_dir / f"{robot.name}.png",
                          title=f"{robot.name} ({name}): fitted shapes over collision meshes")
         out["picture"] = str(picture)
         _say(args, f"[5/5] picture of the fitted shapes in {name}: {picture}")

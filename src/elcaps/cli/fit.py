@@ -7,7 +7,17 @@ import sys
 
 import numpy as np
 
-from .common import add_json_argument, add_robot_argument, format_table, load_robot_from_args, print_json
+from .common import (
+    add_json_argument,
+    add_robot_argument,
+    check_output_file,
+    format_table,
+    load_robot_from_args,
+    non_negative_float,
+    non_negative_int,
+    positive_int,
+    print_json,
+)
 
 MODES = ("auto", "capsule", "sphere", "ellipsoid", "elliptical_capsule")
 
@@ -20,19 +30,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-o", "--output", required=True, metavar="FILE", help="model file to write (elcaps.model/1 JSON)")
     p.add_argument("--shapes", default="auto", choices=MODES,
                    help="shape kind for every link, or auto: the least-volume kind per link (default: auto)")
-    p.add_argument("--margin", type=float, default=0.0, metavar="M", help="inflate every shape by M metres")
-    p.add_argument("--max-overshoot", type=float, default=DEFAULT_MAX_OVERSHOOT, metavar="M",
+    p.add_argument("--margin", type=non_negative_float, default=0.0, metavar="M",
+                   help="inflate every shape by M >= 0 metres")
+    p.add_argument("--max-overshoot", type=non_negative_float, default=DEFAULT_MAX_OVERSHOOT, metavar="M",
                    help="metres a shape may stand outside its link's convex hull before the link gets "
                         f"several shapes (default: {DEFAULT_MAX_OVERSHOOT})")
-    p.add_argument("--max-shapes", type=int, default=4, metavar="N", help="most shapes per link (default: 4)")
+    p.add_argument("--max-shapes", type=positive_int, default=4, metavar="N", help="most shapes per link (default: 4)")
     p.add_argument("--keep-clear", choices=("reference", "none"), default="reference",
                    help="keep pairs apart that are apart on the hulls in the SRDF reference postures "
                         "(default: reference)")
-    p.add_argument("--refine", type=int, default=0, metavar="N",
+    p.add_argument("--refine", type=non_negative_int, default=0, metavar="N",
                    help="rounds of pair-aware refinement on sampled configurations: pairs whose shapes "
                         "collide while their hulls are apart get separating half-spaces and are refitted "
                         "(fewer false positives, more shapes, slower; default: 0)")
-    p.add_argument("--refine-samples", type=int, default=None, metavar="N",
+    p.add_argument("--refine-samples", type=positive_int, default=None, metavar="N",
                    help="configurations sampled per refinement round (default: 300)")
     add_json_argument(p)
     p.set_defaults(func=run)
@@ -58,12 +69,13 @@ def link_rows(robot, body) -> list[dict]:
 def run(args: argparse.Namespace) -> int:
     from ..fitting.fit import fit
 
+    output = check_output_file(args.output, "--output")  # before a fit that may take minutes
     robot = load_robot_from_args(args)
     extra = {} if args.refine_samples is None else {"refine_samples": args.refine_samples}
     body = fit(robot, shapes=args.shapes, margin=args.margin, max_overshoot=args.max_overshoot,
                max_shapes=args.max_shapes, keep_clear=None if args.keep_clear == "none" else "reference",
                refine=args.refine, progress=not args.json and sys.stderr.isatty(), **extra)
-    path = body.save(args.output)
+    path = body.save(output)
     rows = link_rows(robot, body)
     ratios = [r["ratio"] for r in rows if r["ratio"] is not None]
     median = float(np.median(ratios)) if ratios else None

@@ -7,7 +7,17 @@ import argparse
 import numpy as np
 
 from ..errors import InvalidValueError
-from .common import SHIPPED_HELP, add_json_argument, add_robot_argument, load_robot_from_args, model_file, print_json
+from .common import (
+    SHIPPED_HELP,
+    add_json_argument,
+    add_robot_argument,
+    check_output_file,
+    load_robot_from_args,
+    model_file,
+    parse_configuration,
+    print_json,
+)
+from .fit import MODES
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -15,7 +25,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_robot_argument(p)
     p.add_argument("-o", "--output", required=True, metavar="FILE.png", help="PNG file to write")
     p.add_argument("--model", default=None, metavar="FILE", help="a model file (default: fit now)" + SHIPPED_HELP)
-    p.add_argument("--shapes", default="auto", help="fit mode when no --model is given (default: auto)")
+    p.add_argument("--shapes", default="auto", choices=MODES, help="fit mode when no --model is given (default: auto)")
     p.add_argument("--config", default=None, metavar="NAME",
                    help="a reference configuration of the SRDF (e.g. half_sitting); default: neutral")
     p.add_argument("--q", default=None, metavar="V1,V2,…", help="a configuration vector (nq values)")
@@ -26,12 +36,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def configuration_from_args(robot, config: str | None, q: str | None) -> np.ndarray:
     """The configuration named by ``--config`` / ``--q`` (nq,), neutral when neither is given."""
     if q is not None:
-        try:
-            values = np.array([float(v) for v in q.split(",")])
-        except ValueError:
-            raise InvalidValueError("--q", q, f"{robot.nq} comma-separated numbers") from None
-        arr, _ = robot.check_configurations(values)
-        return arr[0]
+        return parse_configuration(q, robot)
     if config is not None:
         return robot.reference_configuration(config)
     return robot.neutral()
@@ -44,10 +49,11 @@ def run(args: argparse.Namespace) -> int:
 
     if not args.output.lower().endswith(".png"):
         raise InvalidValueError("--output", args.output, "a file name ending in .png")
+    output = check_output_file(args.output, "--output")
     robot = load_robot_from_args(args)
+    q = configuration_from_args(robot, args.config, args.q)  # bad input fails before any fitting
     body = BodyModel.load(model_file(args.model, robot), robot.links) if args.model else fit(robot, shapes=args.shapes)
-    q = configuration_from_args(robot, args.config, args.q)
-    path = render(robot, body, q, args.output)
+    path = render(robot, body, q, output)
     if args.json:
         print_json({"robot": robot.name, "output": str(path), "shapes": len(body.shapes)})
     else:

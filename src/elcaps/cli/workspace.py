@@ -5,7 +5,16 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .common import SHIPPED_HELP, add_json_argument, add_robot_argument, format_table, model_file, print_json
+from .common import (
+    SHIPPED_HELP,
+    add_json_argument,
+    add_robot_argument,
+    check_output_dir,
+    format_table,
+    model_file,
+    positive_float,
+    print_json,
+)
 
 PAPER = "paper-humanoid"
 PAPER_REDUCTION = 2.5  # percent, the paper's Section IV-A
@@ -18,7 +27,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "the wrist to a 2 cm grid and count the points, for the elliptical torso and a circular "
                     "one. Default: the paper's humanoid, right arm.")
     add_robot_argument(p, optional=True, default=PAPER)
-    p.add_argument("--step", type=float, default=5.0, metavar="DEG", help="joint grid step in degrees (default 5)")
+    p.add_argument("--step", type=positive_float, default=5.0, metavar="DEG",
+                   help="joint grid step in degrees, > 0 (default 5)")
     p.add_argument("--torso", choices=("elliptical", "circular", "both"), default="both",
                    help="which torso model(s) (default both); on other robots 'circular' replaces the "
                         "elliptical capsules of the links the joints do not move by circular capsules of "
@@ -96,6 +106,8 @@ def run(args: argparse.Namespace) -> int:
     from ..robot import load_robot
     from ..workspace import arm_workspace, save_figures
 
+    if args.out is not None:
+        check_output_dir(args.out, "--out")  # before the workspace is computed
     overrides = _overrides(args.overrides)
     if overrides and args.robot != PAPER:
         raise InvalidValueError("--set", args.overrides, f"only with the robot {PAPER}")

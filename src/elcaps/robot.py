@@ -228,7 +228,7 @@ class Robot:
             arr = arr.reshape(1, -1)
         if arr.ndim != 2 or arr.shape[1] != self.nq:
             got = (f"{arr.shape[-1]} values" if single else
-                   f"an array of shape {tuple(np.shape(q))}")
+                   f"an array of shape {tuple(arr.shape)}")
             raise InvalidValueError(
                 "q", q, f"a configuration of {self.nq} values (nq of {self.name}), as ({self.nq},) "
                 f"or (N, {self.nq}) for N configurations", shown=got)

@@ -44,8 +44,9 @@ print(json.dumps(times))
 def run_once(robot: str, cache_dir: str) -> dict[str, float]:
     """Seconds per step of one fresh process using ``cache_dir`` as numba's cache."""
     env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
-    out = subprocess.run([sys.executable, "-c", _CHILD, robot], env=env, check=True,
-                         capture_output=True, text=True)
+    out = subprocess.run([sys.executable, "-c", _CHILD, robot], env=env, capture_output=True, text=True)
+    if out.returncode != 0:
+        raise SystemExit(f"cold_start: the child process for {robot} failed:\n{out.stderr}")
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 

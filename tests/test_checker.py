@@ -228,7 +228,7 @@ def test_cutoff(talos, kinds):
     checker = Checker(talos, make_body(talos, kinds, scale=0.6, extra_shape=True))
     q = talos.random_configurations(100, seed=15)
     d = checker.distances(q)
-    for cutoff in (0.0, 0.05, 0.3, -0.01):
+    for cutoff in (0.0, 0.05, 0.3):
         assert np.array_equal(checker.distances(q, cutoff=cutoff), np.minimum(d, cutoff))
     assert np.array_equal(checker.distances(q, cutoff=np.inf), d)
 

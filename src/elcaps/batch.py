@@ -3,8 +3,9 @@
 Per configuration: forward kinematics of the compiled joints (:mod:`elcaps.kinematics`), every
 shape's world pose once, then the shape pairs. Shape pairs are stored sorted in two groups:
 
-- *round* pairs (sphere / capsule against sphere / capsule): an inlined segment–segment closed
-  form, ``distance = |closest points| - r_a - r_b``;
+- *round* pairs (sphere / capsule against sphere / capsule): the narrow phase's segment–segment
+  kernel inlined (:func:`elcaps.narrowphase.segment.segment_params_core`, the one ``elcaps.distance``
+  uses too), ``distance = |closest points| - r_a - r_b``;
 - *general* pairs (anything with an ellipsoid or an elliptical capsule): the narrow phase's
   kernels, behind a conservative pre-test on each shape's *outer* capsule (the axis segment swept
   by a ball of radius max(a, b, c), which contains the shape) and *inner* capsule (radius
@@ -48,6 +49,7 @@ import numpy as np
 
 from .kinematics import joint_placements_one
 from .narrowphase.kernels import general_value_bounded, overlap_fast, paper_collide, signed_distance
+from .narrowphase.segment import segment_params_core
 
 CHUNK = 64  # configurations per parallel work item (at most; see chunk_size)
 ROW_PAD = 8  # a row's length is a multiple of this: 8 doubles, one AVX-512 vector (two AVX2 ones)
@@ -71,22 +73,14 @@ _ROUND_FLAGS = {"nnan", "ninf", "nsz"}
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_ROUND_FLAGS)
 def _round_distance(rx, ry, rz, dx, dy, dz, ex, ey, ez, a, e, inv_a, inv_e):
     """Distance between segments p + s·d and q + t·e, s, t in [0, 1], given r = p - q, the squared
-    lengths ``a = |d|²``, ``e = |e|²`` and their inverses (0 for a point segment).
+    lengths ``a = |d|²``, ``e = |e|²`` and their inverses (``segment.inverse_len2``).
 
-    Ericson's clamped closest points written without branches (selects only, so that the loop
-    over pairs is SIMD-vectorised and random geometry costs no branch mispredictions): s from the
-    infinite lines (0 when the segments are parallel: sin² of their angle below 1e-12, a
-    threshold relative to the lengths), then t = clamp(t(s)), then s = clamp(s(t)). The last step
-    is an exact coordinate-descent step, so it keeps the minimum (Ericson recomputes s only when t
-    was clamped). Point segments (squared length ≤ 1e-30 m²) get the parameter 0.
+    The closest points come from the narrow phase's one segment–segment kernel
+    (:func:`elcaps.narrowphase.segment.segment_params_core`: cross-product stationary point,
+    length-relative thresholds, branch free so that the loop over pairs is SIMD-vectorised), the
+    same that ``elcaps.distance`` uses for capsule pairs.
     """
-    b = dx * ex + dy * ey + dz * ez
-    c = dx * rx + dy * ry + dz * rz
-    f = ex * rx + ey * ry + ez * rz
-    den = a * e - b * b
-    s = min(max((b * f - c * e) / den, 0.0), 1.0) if den > 1e-12 * a * e else 0.0
-    t = min(max((b * s + f) * inv_e, 0.0), 1.0)
-    s = min(max((b * t - c) * inv_a, 0.0), 1.0)
+    s, t = segment_params_core(rx, ry, rz, dx, dy, dz, ex, ey, ez, a, e, inv_a, inv_e)
     x = rx + s * dx - t * ex
     y = ry + s * dy - t * ey
     z = rz + s * dz - t * ez

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numba
 import numpy as np
 import pinocchio as pin
@@ -12,6 +10,7 @@ from . import batch
 from .body import BodyModel
 from .errors import InvalidValueError
 from .kinematics import Kinematics, compile_kinematics
+from .narrowphase.segment import inverse_len2
 from .robot import Robot
 from .shapes import CAPSULE
 
@@ -39,7 +38,8 @@ class Checker:
     UnknownLinkError
         If the body names a link the robot does not have (or that has no collision geometry).
     InvalidValueError
-        For an unknown ``method``, a pair of a link with itself, or a pair whose link carries no shape.
+        For a ``robot`` that is not a Robot, a ``body`` that is not a BodyModel, an unknown
+        ``method``, a pair of a link with itself, or a pair whose link carries no shape.
     UnsupportedJointError
         If a joint the shapes depend on has a type the compiled kinematics does not handle.
 
@@ -54,7 +54,13 @@ class Checker:
     """
 
     def __init__(self, robot: Robot, body: BodyModel, method: str = "exact") -> None:
-        if method not in METHODS:
+        if not isinstance(robot, Robot):
+            raise InvalidValueError("robot", robot, "an elcaps Robot (elcaps.load_robot)",
+                                    shown=type(robot).__name__)
+        if not isinstance(body, BodyModel):
+            raise InvalidValueError("body", body, "a BodyModel (elcaps.fit or BodyModel.load)",
+                                    shown=type(body).__name__)
+        if not isinstance(method, str) or method not in METHODS:
             raise InvalidValueError("method", method, "one of " + ", ".join(METHODS))
         body.check_links(robot.links)
         self.robot = robot
@@ -96,7 +102,7 @@ class Checker:
         # what does not move: squared segment lengths and their inverses (0: a point)
         len2 = (seg_local[:, 3:6] ** 2).sum(axis=1)
         seg_local[:, 8] = len2
-        seg_local[:, 9] = np.where(len2 > 1e-30, 1.0 / np.where(len2 > 1e-30, len2, 1.0), 0.0)
+        seg_local[:, 9] = [inverse_len2(x) for x in len2]  # the narrow phase's rule (0: a point)
 
         # Shape pairs: round (sphere/capsule x sphere/capsule) first, then general.
         by_link: dict[str, list[int]] = {}
@@ -164,9 +170,12 @@ class Checker:
         Parameters
         ----------
         q : (nq,) or (N, nq) configurations.
-        cutoff : optional, metres. If given, the result is ``min(distance, cutoff)``: pairs
-            farther apart than ``cutoff`` return ``cutoff``, and pairs whose bounding (outer)
-            capsules are farther apart than it are not computed.
+        cutoff : optional, a non-negative number of metres. If given, the result is exactly
+            ``min(distance, cutoff)``: pairs farther apart than ``cutoff`` return ``cutoff``, and
+            pairs whose bounding (outer) capsules are farther apart than it are not computed.
+            ``cutoff=0`` keeps only the penetrations: every separated (or touching) pair returns 0,
+            an overlapping one its negative depth, so ``(d < 0)`` is still the collision test.
+            A negative cutoff is rejected (it would turn every pair into a false overlap).
 
         Returns
         -------
@@ -275,11 +284,14 @@ class Checker:
 
 
 def _check_cutoff(cutoff: float) -> float:
+    """The cutoff as a float: a non-negative number of metres (``inf`` allowed: no cutoff)."""
+    expected = "a non-negative number of metres (or None)"
+    if isinstance(cutoff, bool):
+        raise InvalidValueError("cutoff", cutoff, expected)
     try:
         c = float(cutoff)
     except (TypeError, ValueError):
-        raise InvalidValueError("cutoff", cutoff, "a number of metres or None") from None
-    if math.isnan(c):
-        raise InvalidValueError("cutoff", cutoff, "a number of metres or None")
+        raise InvalidValueError("cutoff", cutoff, expected) from None
+    if not c >= 0.0:  # negative or NaN
+        raise InvalidValueError("cutoff", cutoff, expected)
     return c
-

@@ -9,6 +9,10 @@ plane offset is expanded by the support point along its normal. Because every ve
 and ``h_K(n)`` of that face an upper bound; the loop stops when they differ by at most
 :data:`EPA_TOL` (1e-11 m) or after
 :data:`EPA_MAX_VERTS` (400) vertices. The returned depth is the lower bound; the gap is returned too.
+When the loop ends without that certificate (the vertex cap, or a new vertex that no face sees), the
+smallest support value ``h_K(m)`` met is returned instead: an upper bound of the depth whatever state
+the polytope is in, so an uncertified result can only overstate a penetration, never understate it
+or turn it into a separation.
 Faces with negative offsets (origin outside the starting polytope) are expanded first, so the
 result stays correct when GJK's simplex is not a usable start.
 """
@@ -54,35 +58,68 @@ def _set_face(f, i, j, k, V, F, FN, FO, alive):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _add_point(nv, V, F, FN, FO, alive, nf, eps, vis, edges):
-    """Insert vertex ``nv`` (already stored in V) into the hull. Returns (new nf, ok)."""
+def _neighbour(f, e, F, alive, nf):
+    """The live face across edge ``e`` of face ``f`` (the one holding the reversed edge), or -1."""
+    i = F[f, e]
+    j = F[f, (e + 1) % 3]
+    for g in range(nf):
+        if g == f or not alive[g]:
+            continue
+        for e2 in range(3):
+            if F[g, e2] == j and F[g, (e2 + 1) % 3] == i:
+                return g
+    return -1
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _add_point(nv, V, F, FN, FO, alive, nf, eps, vis, edges, start, seen):
+    """Insert vertex ``nv`` (already stored in V) into the hull. Returns (new nf, ok).
+
+    The faces that see the point are found by a flood fill over face adjacency from ``start``
+    (a face the point is known to lie above, or -1 to take the face it is farthest above), so that
+    the removed region is connected and its boundary (the horizon) is one closed loop, even when
+    the point is nearly coplanar with several faces (flat-capped shapes make large flat regions
+    of ``A - B``): a test of every face against ``eps`` on its own can pick faces on both sides of
+    a nearly flat region and leave a hull with holes, whose offsets are then not lower bounds.
+    """
     px, py, pz = V[nv, 0], V[nv, 1], V[nv, 2]
-    nvis = 0
-    for f in range(nf):
-        vis[nvis] = f
-        nvis += FN[f, 0] * px + FN[f, 1] * py + FN[f, 2] * pz - FO[f] > eps
-    if nvis == 0:
+    if start < 0:
+        best = eps
+        for f in range(nf):
+            if alive[f]:
+                h = FN[f, 0] * px + FN[f, 1] * py + FN[f, 2] * pz - FO[f]
+                if h > best:
+                    best = h
+                    start = f
+        if start < 0:
+            return nf, False
+    elif not FN[start, 0] * px + FN[start, 1] * py + FN[start, 2] * pz - FO[start] > eps:
         return nf, False
+    for f in range(nf):
+        seen[f] = False
+    nvis = 1
+    vis[0] = start
+    seen[start] = True
+    q = 0
     ne = 0
-    for q in range(nvis):
+    while q < nvis:
+        f = vis[q]
+        q += 1
+        for e in range(3):
+            g = _neighbour(f, e, F, alive, nf)
+            if g >= 0 and seen[g]:
+                continue
+            if g >= 0 and FN[g, 0] * px + FN[g, 1] * py + FN[g, 2] * pz - FO[g] > eps:
+                seen[g] = True
+                vis[nvis] = g
+                nvis += 1
+    for q in range(nvis):  # horizon: edges of visible faces whose neighbour is not visible
         f = vis[q]
         for e in range(3):
-            i = F[f, e]
-            j = F[f, (e + 1) % 3]
-            shared = False
-            for r in range(nvis):
-                g = vis[r]
-                if g == f:
-                    continue
-                for e2 in range(3):
-                    if F[g, e2] == j and F[g, (e2 + 1) % 3] == i:
-                        shared = True
-                        break
-                if shared:
-                    break
-            if not shared:
-                edges[ne, 0] = i
-                edges[ne, 1] = j
+            g = _neighbour(f, e, F, alive, nf)
+            if g < 0 or not seen[g]:
+                edges[ne, 0] = F[f, e]
+                edges[ne, 1] = F[f, (e + 1) % 3]
                 ne += 1
     for q in range(nvis):
         alive[vis[q]] = False
@@ -118,6 +155,7 @@ def epa(pa, core_a, pb, core_b, wa, wb, normal):
     alive = np.zeros(_MAX_FACES, dtype=np.bool_)
     vis = np.empty(_MAX_FACES, dtype=np.int64)
     edges = np.empty((_MAX_FACES, 2), dtype=np.int64)
+    seen = np.zeros(_MAX_FACES, dtype=np.bool_)
     scale = shape_scale(pa, core_a) + shape_scale(pb, core_b)
     eps = 1e-13 * scale
     # starting directions: the _ND axis / corner / edge directions of a cube
@@ -207,11 +245,16 @@ def epa(pa, core_a, pb, core_b, wa, wb, normal):
                 V[nv, k] = V[q, k]
                 VA[nv, k] = VA[q, k]
                 VB[nv, k] = VB[q, k]
-        nf, ok = _add_point(nv, V, F, FN, FO, alive, nf, eps, vis, edges)
+        nf, ok = _add_point(nv, V, F, FN, FO, alive, nf, eps, vis, edges, -1, seen)
         if ok:
             nv += 1
     gap = np.inf
     fbest = 0
+    # the smallest support value seen: h_K(m) >= depth for every unit m (an upper bound that
+    # holds whatever happened to the polytope), with its direction and support points
+    ub = np.inf
+    ubx = uby = ubz = 0.0
+    uax = uay = uaz = ubbx = ubby = ubbz = 0.0
     while True:
         fbest = -1
         omin = np.inf
@@ -224,16 +267,27 @@ def epa(pa, core_a, pb, core_b, wa, wb, normal):
         bx, by, bz = support(pb, core_b, -mx, -my, -mz)
         wx, wy, wz = ax - bx, ay - by, az - bz
         hw = mx * wx + my * wy + mz * wz
-        gap = hw - omin
+        if hw < ub:
+            ub = hw
+            ubx, uby, ubz = mx, my, mz
+            uax, uay, uaz, ubbx, ubby, ubbz = ax, ay, az, bx, by, bz
+        gap = ub - omin
         if gap <= EPA_TOL or nv >= EPA_MAX_VERTS:
             break
         V[nv, 0], V[nv, 1], V[nv, 2] = wx, wy, wz
         VA[nv, 0], VA[nv, 1], VA[nv, 2] = ax, ay, az
         VB[nv, 0], VB[nv, 1], VB[nv, 2] = bx, by, bz
-        nf, ok = _add_point(nv, V, F, FN, FO, alive, nf, eps, vis, edges)
+        nf, ok = _add_point(nv, V, F, FN, FO, alive, nf, eps, vis, edges, fbest, seen)
         if not ok:
             break
         nv += 1
+    if not (gap <= EPA_TOL and omin >= 0.0):
+        # not certified (vertex cap, or a degenerate insertion): return the upper bound of the depth
+        # (a signed distance at most the true one, never a missed or shallower overlap)
+        normal[0], normal[1], normal[2] = ubx, uby, ubz
+        wa[0], wa[1], wa[2] = uax, uay, uaz
+        wb[0], wb[1], wb[2] = ubbx, ubby, ubbz
+        return ub, gap, nv
     # witnesses: barycentric coordinates of the projection of the origin on the best face
     depth = FO[fbest]
     mx, my, mz = FN[fbest, 0], FN[fbest, 1], FN[fbest, 2]

@@ -45,29 +45,30 @@ def point_segment_param(px, py, pz, ax, ay, az, dx, dy, dz) -> float:
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def segment_segment_params(p0x, p0y, p0z, d1x, d1y, d1z, q0x, q0y, q0z, d2x, d2y, d2z):
-    """Parameters ``(s, t)`` in [0, 1]² of the closest points ``p0 + s d1`` and ``q0 + t d2``.
+def inverse_len2(a: float) -> float:
+    """``1 / a`` for a squared segment length ``a``, 0 for a point (``a <= 1e-30 m²``)."""
+    return 1.0 / a if a > DEGENERATE_LEN2 else 0.0
 
-    Exact minimiser of the convex quadratic over the unit square (Ericson's clamping scheme), with
-    the interior stationary point computed from cross products and length-relative thresholds.
+
+@njit(cache=True, inline="always", error_model="numpy")
+def segment_params_core(rx, ry, rz, d1x, d1y, d1z, d2x, d2y, d2z, a, e, inv_a, inv_e):
+    """Closest-point parameters ``(s, t)`` given ``r = p0 - q0``, the squared lengths ``a``, ``e``
+    and their inverses from :func:`inverse_len2`; branch free (selects only), so that the
+    checker's loop over pairs is SIMD-vectorised. This is the one segment–segment kernel of elcaps:
+    :func:`segment_segment_params` and the checker's round pairs (:mod:`elcaps.batch`) both call it.
+
+    A segment is a point when its squared length is ``<= 1e-30 m²`` or ``<= 1e-24`` times the
+    other's (its inverse is then taken as 0, which gives it the parameter 0); the segments are
+    parallel when ``|d1 × d2|² <= 1e-24 |d1|² |d2|²`` (then s starts at 0). Otherwise ``s`` starts at
+    the lines' stationary point from cross products. Then t = clamp(t(s)), s = clamp(s(t)), an
+    exact coordinate-descent step that reaches the minimiser over the unit square from the
+    lines' optimum (Ericson's clamping cases, without branches).
     """
-    a = d1x * d1x + d1y * d1y + d1z * d1z
-    e = d2x * d2x + d2y * d2y + d2z * d2z
-    rx = p0x - q0x
-    ry = p0y - q0y
-    rz = p0z - q0z
-    f = d2x * rx + d2y * ry + d2z * rz
-    big = a if a > e else e
-    a_deg = a <= DEGENERATE_LEN2 or a <= 1e-24 * big
-    e_deg = e <= DEGENERATE_LEN2 or e <= 1e-24 * big
-    if a_deg and e_deg:
-        return 0.0, 0.0
-    if a_deg:
-        return 0.0, _clamp01(f / e)
-    c = d1x * rx + d1y * ry + d1z * rz
-    if e_deg:
-        return _clamp01(-c / a), 0.0
+    inv_a = inv_a if a > PARALLEL_SIN2 * e else 0.0
+    inv_e = inv_e if e > PARALLEL_SIN2 * a else 0.0
     b = d1x * d2x + d1y * d2y + d1z * d2z
+    c = d1x * rx + d1y * ry + d1z * rz
+    f = d2x * rx + d2y * ry + d2z * rz
     nx = d1y * d2z - d1z * d2y
     ny = d1z * d2x - d1x * d2z
     nz = d1x * d2y - d1y * d2x
@@ -76,17 +77,24 @@ def segment_segment_params(p0x, p0y, p0z, d1x, d1y, d1z, q0x, q0y, q0z, d2x, d2y
     wx = ry * d2z - rz * d2y
     wy = rz * d2x - rx * d2z
     wz = rx * d2y - ry * d2x
-    # reciprocals first: three independent divisions instead of a chain of three
-    inv_nn = 1.0 / nn
-    inv_e = 1.0 / e
-    inv_a = 1.0 / a
-    s = -(wx * nx + wy * ny + wz * nz) * inv_nn if nn > PARALLEL_SIN2 * a * e else 0.0
-    s = _clamp01(s)
-    # the global minimiser over the square is coordinate-wise optimal: t given s, then s given t
-    # (equals Ericson's clamping cases, without branches)
-    t = _clamp01((b * s + f) * inv_e)
-    s = _clamp01((b * t - c) * inv_a)
+    ok = nn > PARALLEL_SIN2 * a * e and inv_a > 0.0 and inv_e > 0.0
+    s = -(wx * nx + wy * ny + wz * nz) / nn if ok else 0.0
+    s = min(max(s, 0.0), 1.0)
+    t = min(max((b * s + f) * inv_e, 0.0), 1.0)
+    s = min(max((b * t - c) * inv_a, 0.0), 1.0)
     return s, t
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def segment_segment_params(p0x, p0y, p0z, d1x, d1y, d1z, q0x, q0y, q0z, d2x, d2y, d2z):
+    """Parameters ``(s, t)`` in [0, 1]² of the closest points ``p0 + s d1`` and ``q0 + t d2``.
+
+    Exact minimiser of the convex quadratic over the unit square (:func:`segment_params_core`).
+    """
+    a = d1x * d1x + d1y * d1y + d1z * d1z
+    e = d2x * d2x + d2y * d2y + d2z * d2z
+    return segment_params_core(p0x - q0x, p0y - q0y, p0z - q0z, d1x, d1y, d1z, d2x, d2y, d2z,
+                               a, e, inverse_len2(a), inverse_len2(e))
 
 
 @njit(cache=True, inline="always", error_model="numpy")

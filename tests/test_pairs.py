@@ -18,6 +18,7 @@ from elcaps.errors import (
 )
 from elcaps.pairs import (
     REASONS,
+    SRDFNameWarning,
     adjacent_pairs,
     all_pairs,
     compare_with_srdf,
@@ -31,7 +32,8 @@ from elcaps.pairs import (
 from elcaps.robot import load_robot
 from elcaps.srdf import read_disabled_pairs, write_srdf
 
-# Hand counts, from the geometry written in each fixture's header comment.
+# Hand counts, from the geometry written in each fixture's header comment, under elcaps' rules (a
+# pair is off only if it never collides or collides in every sample; MoveIt's counts in MOVEIT below).
 EXPECTED = {
     "chain": {
         "pairs": 6,
@@ -42,13 +44,13 @@ EXPECTED = {
     },
     "tree": {
         "pairs": 28,
-        "reasons": {"Adjacent": 7, "Default": 1, "Rigid": 1, "Always": 1},
+        "reasons": {"Adjacent": 7, "Default": 1, "Rigid": 1},
         "adjacent": {("torso", "head"), ("torso", "slider"), ("torso", "left_arm"), ("torso", "right_arm"),
                      ("left_arm", "left_hand"), ("left_arm", "left_pad"), ("right_arm", "right_pad")},
         "never": 17,
-        "sometimes": {("torso", "left_hand")},
-        "named": {("torso", "right_pad"): "Default", ("left_hand", "left_pad"): "Rigid",
-                  ("head", "slider"): "Always"},
+        # head-slider is free in 1 % of the slider's range: not "Always" (MoveIt's 95 % would say so)
+        "sometimes": {("torso", "left_hand"), ("head", "slider")},
+        "named": {("torso", "right_pad"): "Default", ("left_hand", "left_pad"): "Rigid"},
     },
     "gap": {
         "pairs": 6,
@@ -135,7 +137,8 @@ def test_default_pairs_with_fixture_srdf(data_dir, fixture_robot, tmp_path):
     with_srdf = load_robot(data_dir / "pairs_tree.urdf", srdf=srdf)
     # the SRDF leaves adjacent pairs on: they are off anyway (an adjacent pair's meshes touch)
     off = {("torso", "head"), ("slider", "left_arm")} | set(rigid_pairs(robot)) | set(adjacent_pairs(robot))
-    assert default_pairs(with_srdf) == [p for p in all_pairs(robot) if p not in off]
+    with pytest.warns(SRDFNameWarning, match="imu"):  # a link the URDF does not have
+        assert default_pairs(with_srdf) == [p for p in all_pairs(robot) if p not in off]
     assert set(default_pairs(with_srdf)) == pinocchio_link_pairs(with_srdf, srdf) - set(adjacent_pairs(robot))
 
 
@@ -167,6 +170,13 @@ def test_generated_matrix_by_hand(fixture_robot, name):
     assert set(dropped.active) == exp["sometimes"]
     assert dropped.reasons["Never"] == exp["never"]
     assert {p for p, r in dropped.disabled.items() if r == "Never"} == set(m.never)
+
+
+def test_moveit_default_gives_moveit_counts(fixture_robot):
+    """MoveIt's rules on the tree (the fixture header's counts): Default, adjacency and 95 % Always by themselves."""
+    m = generate_pairs(fixture_robot("tree"), samples=400, seed=1, progress=False, moveit_default=True)
+    assert m.reasons == {**{r: 0 for r in REASONS}, "Adjacent": 7, "Default": 1, "Rigid": 1, "Always": 1}
+    assert m.disabled[("head", "slider")] == "Always" and m.always_fraction == 0.95 and m.moveit_default
 
 
 def test_sometimes_rate_matches_geometry(fixture_robot):
@@ -212,14 +222,17 @@ def test_default_q_decides_default(fixture_robot):
     robot = fixture_robot("tree")
     q = default_configuration(robot)
     q[robot.model.joints[robot.model.getJointId("slide")].idx_q] = 0.2  # slider ball inside the head
-    m = generate_pairs(robot, samples=100, oracle="meshes", progress=False, default_q=q)
+    m = generate_pairs(robot, samples=100, oracle="meshes", progress=False, default_q=q, moveit_default=True)
     assert m.disabled[("head", "slider")] == "Default" and m.reasons["Default"] == 2 and m.reasons["Always"] == 0
+    safe = generate_pairs(robot, samples=100, oracle="meshes", progress=False, default_q=q)
+    assert ("head", "slider") in safe.active and "at the default pose" in safe.kept[("head", "slider")]
 
 
 def test_default_q_reference_configuration(load_cached):
     robot = load_cached("talos")
-    neutral = generate_pairs(robot, samples=0, oracle="meshes", progress=False)
-    sitting = generate_pairs(robot, samples=0, oracle="meshes", progress=False, default_q="half_sitting")
+    neutral = generate_pairs(robot, samples=0, oracle="meshes", progress=False, moveit_default=True)
+    sitting = generate_pairs(robot, samples=0, oracle="meshes", progress=False, default_q="half_sitting",
+                             moveit_default=True)
     cands = [p for p in all_pairs(robot) if p not in set(adjacent_pairs(robot))]
     hit = mesh_collisions(robot, cands, robot.reference_configuration("half_sitting"))[0]
     expected = {p for p, h in zip(cands, hit, strict=True) if h}
@@ -238,7 +251,11 @@ def test_user_disabled_wins(fixture_robot):
 
 def test_zero_samples_only_structural(fixture_robot):
     m = generate_pairs(fixture_robot("tree"), samples=0, oracle="meshes", progress=False)
-    assert m.reasons["Always"] == 0 and m.never == [] and len(m.active) == 28 - 9
+    # no samples, no evidence: torso-right_pad collides at the default pose but stays active
+    assert m.reasons["Always"] == 0 and m.reasons["Default"] == 0 and m.never == [] and len(m.active) == 28 - 8
+    assert ("torso", "right_pad") in m.kept
+    moveit = generate_pairs(fixture_robot("tree"), samples=0, oracle="meshes", progress=False, moveit_default=True)
+    assert len(moveit.active) == 28 - 9 and moveit.disabled[("torso", "right_pad")] == "Default"
 
 
 def test_mesh_collisions_against_coal(load_cached):
@@ -347,10 +364,10 @@ def test_cli_json_and_srdf_out(data_dir, tmp_path, capsys):
                "--srdf-out", str(out), "--json", "--no-progress"])
     doc = json.loads(capsys.readouterr().out)
     assert rc == 0
-    assert doc["active"] == len(doc["pairs"]) == 18
-    assert doc["disabled"] == {"User": 0, "Adjacent": 7, "Default": 1, "Rigid": 1, "Always": 1, "Never": 0}
+    assert doc["active"] == len(doc["pairs"]) == 19
+    assert doc["disabled"] == {"User": 0, "Adjacent": 7, "Default": 1, "Rigid": 1, "Always": 0, "Never": 0}
     assert doc["never"] == 17 and doc["total"] == 28
-    assert len(read_disabled_pairs(out)) == 10
+    assert len(read_disabled_pairs(out)) == 9
 
 
 def test_cli_text_and_bad_input(data_dir, capsys):
@@ -388,7 +405,9 @@ def test_shapes_oracle_is_conservative(fixture_robot, load_cached, name):
     shapes = generate_pairs(robot, samples=300, seed=0, oracle="shapes", progress=False)
     for p, r in shapes.collision_rate.items():
         assert r >= meshes.collision_rate.get(p, 0.0)
-    assert {p for p, r in meshes.disabled.items() if r in ("Adjacent", "Default", "User")} <= set(shapes.disabled)
+    by_contact = {p for p, r in meshes.disabled.items() if r in ("Default", "Always")}
+    assert by_contact <= {p for p, r in shapes.disabled.items() if r in ("Default", "Always")}
+    assert shapes.warnings and not meshes.warnings
     assert set(shapes.never) <= set(meshes.never)
     assert np.isclose(sum(shapes.reasons.values()) + len(shapes.active), meshes.n_pairs)
 
@@ -399,20 +418,27 @@ def test_shapes_oracle_with_given_body(fixture_robot):
 
     robot = fixture_robot("tree")
     body = fit(robot)
-    a = generate_pairs(robot, body=body, samples=300, seed=5, progress=False)
-    b = generate_pairs(robot, body=body.with_pairs([]), samples=300, seed=5, progress=False)
-    assert a == b and a.oracle == "shapes"
-    assert a.reasons["Always"] == 1 and a.disabled[("head", "slider")] == "Always"
+    a = generate_pairs(robot, body=body, samples=300, seed=5, oracle="shapes", progress=False)
+    b = generate_pairs(robot, body=body.with_pairs([]), samples=300, seed=5, oracle="shapes", progress=False)
+    assert a == b and a.oracle == "shapes" and a.warnings
+    moveit = generate_pairs(robot, body=body, samples=300, seed=5, oracle="shapes", progress=False,
+                            always_fraction=0.95)
+    assert moveit.disabled[("head", "slider")] == "Always"
     partial = type(body)(body.robot, body.urdf, [s for s in body.shapes if s.link != "head"], [])
     with pytest.raises(InvalidValueError):
-        generate_pairs(robot, body=partial, samples=10, progress=False)
+        generate_pairs(robot, body=partial, samples=10, oracle="shapes", progress=False)
 
 
 @pytest.mark.skipif(not _HAVE_SHAPES, reason="checker / fitting not built yet")
-def test_cli_default_oracle_is_shapes(data_dir, capsys):
+def test_cli_default_oracle_is_meshes_and_shapes_warns(data_dir, capsys):
     from elcaps.cli.main import main
 
     rc = main(["pairs", str(data_dir / "pairs_gap.urdf"), "--samples", "100", "--json", "--no-progress"])
     doc = json.loads(capsys.readouterr().out)
-    assert rc == 0 and doc["oracle"] == "shapes"
+    assert rc == 0 and doc["oracle"] == "meshes" and doc["warnings"] == []
     assert doc["disabled"]["Adjacent"] == 4 and doc["active"] + doc["disabled_total"] == 6
+    rc = main(["pairs", str(data_dir / "pairs_gap.urdf"), "--samples", "100", "--oracle", "shapes", "--json",
+               "--no-progress"])
+    assert rc == 0 and "can disable a pair whose meshes collide" in json.loads(capsys.readouterr().out)["warnings"][0]
+    rc = main(["pairs", str(data_dir / "pairs_gap.urdf"), "--samples", "20", "--oracle", "shapes", "--no-progress"])
+    assert rc == 0 and "WARNING" in capsys.readouterr().out

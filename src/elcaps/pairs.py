@@ -779,7 +779,18 @@ def audit_pairs(robot: Robot, disabled: Mapping[Any, str] | Iterable[Sequence[st
 #: Audits of SRDF files, keyed by the SHA-256 of the file's bytes: {pair: collision rate} of the
 #: pairs the file switches off that collide on the meshes. Measured with
 #: ``elcaps pairs ROBOT --audit --audit-samples 20000`` (seed 1); see docs/pairs.md.
-KNOWN_UNSAFE_SRDF: dict[str, dict[str, Any]] = {}
+KNOWN_UNSAFE_SRDF: dict[str, dict[str, Any]] = {
+    # example-robot-data's talos_data/srdf/talos.srdf (10,000 configurations, seed 1)
+    "0082d97735c07b5002e0a5095e855cebf1e40cc28cd73e56c5160c66b86c881d": {
+        "robot": "talos", "samples": 10_000, "seed": 1, "unsafe": [
+            ("torso_2_link", "base_link", 0.7642),
+            ("gripper_left_motor_double_link", "gripper_left_fingertip_2_link", 0.4644),
+            ("gripper_right_motor_double_link", "gripper_right_fingertip_2_link", 0.4591),
+            ("gripper_right_motor_double_link", "gripper_right_fingertip_1_link", 0.1692),
+            ("gripper_left_motor_double_link", "gripper_left_fingertip_1_link", 0.1686),
+            ("arm_right_5_link", "wrist_right_ft_link", 0.1186),
+            ("arm_left_5_link", "wrist_left_ft_link", 0.1139)]},
+}
 
 
 def file_digest(path: str | Path) -> str:

@@ -13,7 +13,11 @@ Flat layout (``G`` geometries, ``V`` hull vertices in all):
 - ``offsets`` (G + 1,) int64;
 - ``joint`` (G,) int64: Pinocchio joint index of each geometry (0 = the universe);
 - ``center`` (G, 3), ``radius`` (G,): a bounding sphere of each hull, joint frame;
-- ``geometry_ids`` (G,) int64: index of each geometry in ``robot.collision_model.geometryObjects``.
+- ``geometry_ids`` (G,) int64: index of each geometry in ``robot.collision_model.geometryObjects``;
+- ``neighbors`` (E,) int64, ``neighbor_offsets`` (V + 1,) int64: the vertices sharing a hull edge
+  (of qhull's triangulated facets) with vertex ``i`` are ``neighbors[neighbor_offsets[i]:
+  neighbor_offsets[i + 1]]`` (global rows of ``vertices``). Hulls of fewer than
+  :data:`MIN_CLIMB` vertices, and flat ones, get no neighbours: their support scans every vertex.
 """
 
 from __future__ import annotations
@@ -27,6 +31,8 @@ from scipy.spatial import ConvexHull, QhullError
 from ..primitives import geometry_vertices
 from ..robot import Robot
 
+MIN_CLIMB = 24  # hulls with at least this many vertices are searched by hill climbing
+
 
 @dataclass(frozen=True, eq=False)
 class Hulls:
@@ -38,6 +44,8 @@ class Hulls:
     center: np.ndarray
     radius: np.ndarray
     geometry_ids: np.ndarray
+    neighbors: np.ndarray
+    neighbor_offsets: np.ndarray
 
     @property
     def n_geometries(self) -> int:
@@ -65,6 +73,31 @@ def hull_points(points: np.ndarray) -> np.ndarray:
         return np.ascontiguousarray(np.unique(points, axis=0))
 
 
+def hull_graph(points: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Hull vertices (K, 3) of ``points`` (M, 3) and, per vertex, its neighbours' rows (in 0..K-1).
+
+    The neighbour lists are empty for a flat or degenerate point set and for fewer than
+    :data:`MIN_CLIMB` vertices.
+    """
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    try:
+        hull = ConvexHull(points)
+    except (QhullError, ValueError):
+        verts = np.ascontiguousarray(np.unique(points, axis=0))
+        return verts, [np.zeros(0, dtype=np.int64)] * len(verts)
+    keep = np.sort(hull.vertices)
+    verts = np.ascontiguousarray(points[keep])
+    if len(keep) < MIN_CLIMB:
+        return verts, [np.zeros(0, dtype=np.int64)] * len(verts)
+    position = np.full(len(points), -1, dtype=np.int64)
+    position[keep] = np.arange(len(keep))
+    tri = position[hull.simplices]
+    edges = np.vstack([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
+    edges = np.unique(np.vstack([edges, edges[:, ::-1]]), axis=0)
+    starts = np.searchsorted(edges[:, 0], np.arange(len(keep) + 1))
+    return verts, [edges[starts[i]:starts[i + 1], 1] for i in range(len(keep))]
+
+
 def build_hulls(robot: Robot) -> Hulls:
     """Convex hulls of every collision geometry of ``robot``'s links (``robot.links`` order).
 
@@ -73,10 +106,13 @@ def build_hulls(robot: Robot) -> Hulls:
     Hulls with ``G`` = the number of geometry objects of the links in ``robot.links``.
     """
     ids = [g for link in robot.links for g in robot.geometry_ids(link)]
-    blocks, joints, centers, radii = [], [], [], []
+    blocks, joints, centers, radii, nbrs = [], [], [], [], []
+    base = 0
     for gid in ids:
         obj = robot.collision_model.geometryObjects[gid]
-        local = hull_points(geometry_vertices(obj.geometry))
+        local, graph = hull_graph(geometry_vertices(obj.geometry))
+        nbrs.extend(g + base for g in graph)
+        base += len(local)
         m = obj.placement  # geometry frame in its parent joint's frame
         verts = np.ascontiguousarray(local @ np.asarray(m.rotation).T + np.asarray(m.translation))
         lo, hi = verts.min(axis=0), verts.max(axis=0)
@@ -89,6 +125,8 @@ def build_hulls(robot: Robot) -> Hulls:
         radii.append(r)
     offsets = np.zeros(len(ids) + 1, dtype=np.int64)
     offsets[1:] = np.cumsum([len(b) for b in blocks])
+    nbr_offsets = np.zeros(base + 1, dtype=np.int64)
+    nbr_offsets[1:] = np.cumsum([len(g) for g in nbrs])
     return Hulls(
         vertices=np.ascontiguousarray(np.vstack(blocks)) if blocks else np.zeros((0, 3)),
         offsets=offsets,
@@ -96,6 +134,8 @@ def build_hulls(robot: Robot) -> Hulls:
         center=np.array(centers, dtype=np.float64).reshape(-1, 3),
         radius=np.array(radii, dtype=np.float64),
         geometry_ids=np.array(ids, dtype=np.int64),
+        neighbors=np.concatenate(nbrs).astype(np.int64) if nbrs else np.zeros(0, dtype=np.int64),
+        neighbor_offsets=nbr_offsets,
     )
 
 
@@ -111,4 +151,4 @@ def coal_hulls(hulls: Hulls) -> list[coal.Convex]:
     return [coal_convex(hulls.hull_vertices(g)) for g in range(hulls.n_geometries)]
 
 
-__all__ = ["Hulls", "build_hulls", "coal_convex", "coal_hulls", "hull_points"]
+__all__ = ["MIN_CLIMB", "Hulls", "build_hulls", "coal_convex", "coal_hulls", "hull_graph", "hull_points"]

@@ -142,22 +142,42 @@ def _add_point(nv, V, F, FN, FO, alive, nf, eps, vis, edges, start, seen):
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
-def hull_support(V, s, e, M, dx, dy, dz):
-    """World support point of hull ``V[s:e]`` posed by ``M`` (12,) in direction ``d`` -> (x, y, z)."""
+def hull_support(V, NB, NO, s, e, M, dx, dy, dz, hint):
+    """World support point of hull ``V[s:e]`` posed by ``M`` (12,) in direction ``d``.
+
+    A hull whose vertices carry a neighbour graph (``NB[NO[i]:NO[i + 1]]``: the vertices sharing an
+    edge of the hull with vertex ``i``) is searched by steepest ascent from vertex ``hint`` (-1: the
+    first): a vertex no neighbour improves on maximises a linear function over a convex polytope.
+    Without a graph (small or flat hulls), every vertex is scanned. Returns ``(x, y, z, index)``.
+    """
     lx = M[0] * dx + M[3] * dy + M[6] * dz
     ly = M[1] * dx + M[4] * dy + M[7] * dz
     lz = M[2] * dx + M[5] * dy + M[8] * dz
-    best = -np.inf
-    bi = s
-    for i in range(s, e):
-        h = V[i, 0] * lx + V[i, 1] * ly + V[i, 2] * lz
-        if h > best:
-            best = h
-            bi = i
+    if NO[s + 1] > NO[s]:
+        bi = s if hint < 0 else hint
+        best = V[bi, 0] * lx + V[bi, 1] * ly + V[bi, 2] * lz
+        while True:
+            cur = bi
+            for t in range(NO[cur], NO[cur + 1]):
+                j = NB[t]
+                h = V[j, 0] * lx + V[j, 1] * ly + V[j, 2] * lz
+                if h > best:
+                    best = h
+                    bi = j
+            if bi == cur:
+                break
+    else:
+        best = -np.inf
+        bi = s
+        for i in range(s, e):
+            h = V[i, 0] * lx + V[i, 1] * ly + V[i, 2] * lz
+            if h > best:
+                best = h
+                bi = i
     px, py, pz = V[bi, 0], V[bi, 1], V[bi, 2]
     return (M[0] * px + M[1] * py + M[2] * pz + M[9],
             M[3] * px + M[4] * py + M[5] * pz + M[10],
-            M[6] * px + M[7] * py + M[8] * pz + M[11])
+            M[6] * px + M[7] * py + M[8] * pz + M[11], bi)
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
@@ -168,7 +188,7 @@ def _center(c, M):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def hull_intersect(V, sa, ea, Ma, sb, eb, Mb, dx, dy, dz) -> bool:
+def hull_intersect(V, NB, NO, sa, ea, Ma, sb, eb, Mb, dx, dy, dz) -> bool:
     """Whether hull A = ``V[sa:ea]`` posed by ``Ma`` and hull B = ``V[sb:eb]`` posed by ``Mb`` intersect.
 
     ``d`` is the first search direction (any non-zero vector; the centres' difference B - A is good).
@@ -177,10 +197,12 @@ def hull_intersect(V, sa, ea, Ma, sb, eb, Mb, dx, dy, dz) -> bool:
     WA = np.empty((4, 3))
     WB = np.empty((4, 3))
     lam = np.zeros(4)
+    ha = -1
+    hb = -1
     if dx * dx + dy * dy + dz * dz == 0.0:
         dx = 1.0
-    ax, ay, az = hull_support(V, sa, ea, Ma, dx, dy, dz)
-    bx, by, bz = hull_support(V, sb, eb, Mb, -dx, -dy, -dz)
+    ax, ay, az, ha = hull_support(V, NB, NO, sa, ea, Ma, dx, dy, dz, ha)
+    bx, by, bz, hb = hull_support(V, NB, NO, sb, eb, Mb, -dx, -dy, -dz, hb)
     W[0, 0], W[0, 1], W[0, 2] = ax - bx, ay - by, az - bz
     n = 1
     lam[0] = 1.0
@@ -190,8 +212,8 @@ def hull_intersect(V, sa, ea, Ma, sb, eb, Mb, dx, dy, dz) -> bool:
         vv = vx * vx + vy * vy + vz * vz
         if vv <= INTERSECT_TOL * INTERSECT_TOL:
             return True
-        ax, ay, az = hull_support(V, sa, ea, Ma, -vx, -vy, -vz)
-        bx, by, bz = hull_support(V, sb, eb, Mb, vx, vy, vz)
+        ax, ay, az, ha = hull_support(V, NB, NO, sa, ea, Ma, -vx, -vy, -vz, ha)
+        bx, by, bz, hb = hull_support(V, NB, NO, sb, eb, Mb, vx, vy, vz, hb)
         wx, wy, wz = ax - bx, ay - by, az - bz
         vw = vx * wx + vy * wy + vz * wz
         if vw > 0.0:  # the plane normal to v through w separates the origin from A - B
@@ -221,7 +243,7 @@ def hull_intersect(V, sa, ea, Ma, sb, eb, Mb, dx, dy, dz) -> bool:
 
 
 @nb.njit(cache=True, error_model="numpy")
-def hull_gjk(V, sa, ea, Ma, sb, eb, Mb, dx, dy, dz, wa, wb):
+def hull_gjk(V, NB, NO, sa, ea, Ma, sb, eb, Mb, dx, dy, dz, wa, wb):
     """GJK distance between two posed hulls; writes witness points ``wa``, ``wb`` (3,) (world).
 
     Returns ``(intersecting, distance)``; when intersecting the distance is 0 and the witnesses
@@ -231,10 +253,12 @@ def hull_gjk(V, sa, ea, Ma, sb, eb, Mb, dx, dy, dz, wa, wb):
     WA = np.empty((4, 3))
     WB = np.empty((4, 3))
     lam = np.zeros(4)
+    ha = -1
+    hb = -1
     if dx * dx + dy * dy + dz * dz == 0.0:
         dx = 1.0
-    ax, ay, az = hull_support(V, sa, ea, Ma, dx, dy, dz)
-    bx, by, bz = hull_support(V, sb, eb, Mb, -dx, -dy, -dz)
+    ax, ay, az, ha = hull_support(V, NB, NO, sa, ea, Ma, dx, dy, dz, ha)
+    bx, by, bz, hb = hull_support(V, NB, NO, sb, eb, Mb, -dx, -dy, -dz, hb)
     W[0, 0], W[0, 1], W[0, 2] = ax - bx, ay - by, az - bz
     WA[0, 0], WA[0, 1], WA[0, 2] = ax, ay, az
     WB[0, 0], WB[0, 1], WB[0, 2] = bx, by, bz
@@ -249,8 +273,8 @@ def hull_gjk(V, sa, ea, Ma, sb, eb, Mb, dx, dy, dz, wa, wb):
         vv = vx * vx + vy * vy + vz * vz
         if vv <= INTERSECT_TOL * INTERSECT_TOL:
             return True, 0.0
-        ax, ay, az = hull_support(V, sa, ea, Ma, -vx, -vy, -vz)
-        bx, by, bz = hull_support(V, sb, eb, Mb, vx, vy, vz)
+        ax, ay, az, ha = hull_support(V, NB, NO, sa, ea, Ma, -vx, -vy, -vz, ha)
+        bx, by, bz, hb = hull_support(V, NB, NO, sb, eb, Mb, vx, vy, vz, hb)
         wx, wy, wz = ax - bx, ay - by, az - bz
         vw = vx * wx + vy * wy + vz * wz
         if vv - vw <= GJK_TOL * math.sqrt(vv):
@@ -296,7 +320,7 @@ def hull_gjk(V, sa, ea, Ma, sb, eb, Mb, dx, dy, dz, wa, wb):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def hull_epa(V, sa, ea, Ma, sb, eb, Mb, scale, wa, wb) -> float:
+def hull_epa(V, NB, NO, sa, ea, Ma, sb, eb, Mb, scale, wa, wb) -> float:
     """Penetration depth (≥ 0) of two intersecting posed hulls; writes witnesses ``wa``, ``wb`` (3,).
 
     :func:`elcaps.narrowphase.epa.epa`'s algorithm (start: the 6 axis supports; grow the face of
@@ -314,6 +338,8 @@ def hull_epa(V, sa, ea, Ma, sb, eb, Mb, scale, wa, wb) -> float:
     edges = np.empty((_MAX_FACES, 2), dtype=np.int64)
     seen = np.zeros(_MAX_FACES, dtype=np.bool_)
     eps = 1e-13 * scale
+    ha = -1
+    hb = -1
     nd = 6
     D = np.zeros((nd, 3))
     for q in range(3):
@@ -321,8 +347,8 @@ def hull_epa(V, sa, ea, Ma, sb, eb, Mb, scale, wa, wb) -> float:
         D[2 * q + 1, q] = 1.0
     for q in range(nd):
         mx, my, mz = D[q, 0], D[q, 1], D[q, 2]
-        ax, ay, az = hull_support(V, sa, ea, Ma, mx, my, mz)
-        bx, by, bz = hull_support(V, sb, eb, Mb, -mx, -my, -mz)
+        ax, ay, az, ha = hull_support(V, NB, NO, sa, ea, Ma, mx, my, mz, ha)
+        bx, by, bz, hb = hull_support(V, NB, NO, sb, eb, Mb, -mx, -my, -mz, hb)
         V_[q, 0], V_[q, 1], V_[q, 2] = ax - bx, ay - by, az - bz
         VA[q, 0], VA[q, 1], VA[q, 2] = ax, ay, az
         VB[q, 0], VB[q, 1], VB[q, 2] = bx, by, bz
@@ -410,8 +436,8 @@ def hull_epa(V, sa, ea, Ma, sb, eb, Mb, scale, wa, wb) -> float:
                 omin = FO[f]
                 fbest = f
         mx, my, mz = FN[fbest, 0], FN[fbest, 1], FN[fbest, 2]
-        ax, ay, az = hull_support(V, sa, ea, Ma, mx, my, mz)
-        bx, by, bz = hull_support(V, sb, eb, Mb, -mx, -my, -mz)
+        ax, ay, az, ha = hull_support(V, NB, NO, sa, ea, Ma, mx, my, mz, ha)
+        bx, by, bz, hb = hull_support(V, NB, NO, sb, eb, Mb, -mx, -my, -mz, hb)
         wx, wy, wz = ax - bx, ay - by, az - bz
         hw = mx * wx + my * wy + mz * wz
         if hw < ub:
@@ -454,20 +480,20 @@ def hull_epa(V, sa, ea, Ma, sb, eb, Mb, scale, wa, wb) -> float:
 
 
 @nb.njit(cache=True, error_model="numpy")
-def geometry_pair_distance(V, off, center, radius, a, b, Ma, Mb, wa, wb) -> float:
+def geometry_pair_distance(V, NB, NO, off, center, radius, a, b, Ma, Mb, wa, wb) -> float:
     """Signed distance (GJK, or -EPA depth when overlapping) of packed geometries ``a``, ``b``."""
     cax, cay, caz = _center(center[a], Ma)
     cbx, cby, cbz = _center(center[b], Mb)
-    intersecting, d = hull_gjk(V, off[a], off[a + 1], Ma, off[b], off[b + 1], Mb,
+    intersecting, d = hull_gjk(V, NB, NO, off[a], off[a + 1], Ma, off[b], off[b + 1], Mb,
                                cbx - cax, cby - cay, cbz - caz, wa, wb)
     if not intersecting:
         return d
     scale = radius[a] + radius[b] + math.sqrt(cax * cax + cay * cay + caz * caz)
-    return -hull_epa(V, off[a], off[a + 1], Ma, off[b], off[b + 1], Mb, scale, wa, wb)
+    return -hull_epa(V, NB, NO, off[a], off[a + 1], Ma, off[b], off[b + 1], Mb, scale, wa, wb)
 
 
 @nb.njit(cache=True, error_model="numpy")
-def geometry_pair_intersect(V, off, center, radius, a, b, Ma, Mb) -> bool:
+def geometry_pair_intersect(V, NB, NO, off, center, radius, a, b, Ma, Mb) -> bool:
     """Whether packed geometries ``a`` and ``b`` intersect (bounding spheres first, then GJK)."""
     cax, cay, caz = _center(center[a], Ma)
     cbx, cby, cbz = _center(center[b], Mb)
@@ -475,7 +501,7 @@ def geometry_pair_intersect(V, off, center, radius, a, b, Ma, Mb) -> bool:
     rr = radius[a] + radius[b]
     if dx * dx + dy * dy + dz * dz > rr * rr:
         return False
-    return hull_intersect(V, off[a], off[a + 1], Ma, off[b], off[b + 1], Mb, dx, dy, dz)
+    return hull_intersect(V, NB, NO, off[a], off[a + 1], Ma, off[b], off[b + 1], Mb, dx, dy, dz)
 
 
 @nb.njit(cache=True, inline="always")
@@ -487,7 +513,7 @@ def _any_row(flagged, k) -> bool:
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
-def collide_batch(Q, parent, code, idx_q, placement, axis, gjoint, V, off, center, radius,
+def collide_batch(Q, parent, code, idx_q, placement, axis, gjoint, V, NB, NO, off, center, radius,
                   gpairs, poff, flagged, stop_at_first, out):
     """Decide the flagged link pairs of every configuration.
 
@@ -520,7 +546,7 @@ def collide_batch(Q, parent, code, idx_q, placement, axis, gjoint, V, off, cente
                 for g in range(poff[p], poff[p + 1]):
                     a = gpairs[g, 0]
                     b = gpairs[g, 1]
-                    if geometry_pair_intersect(V, off, center, radius, a, b, oMi[gjoint[a]], oMi[gjoint[b]]):
+                    if geometry_pair_intersect(V, NB, NO, off, center, radius, a, b, oMi[gjoint[a]], oMi[gjoint[b]]):
                         hit = True
                         break
                 if hit:
@@ -530,7 +556,7 @@ def collide_batch(Q, parent, code, idx_q, placement, axis, gjoint, V, off, cente
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
-def distance_batch(Q, parent, code, idx_q, placement, axis, gjoint, V, off, center, radius,
+def distance_batch(Q, parent, code, idx_q, placement, axis, gjoint, V, NB, NO, off, center, radius,
                    gpairs, poff, flagged, out):
     """Signed distance of the flagged link pairs (min over their geometry pairs), (N, P) into ``out``.
 
@@ -565,14 +591,14 @@ def distance_batch(Q, parent, code, idx_q, placement, axis, gjoint, V, off, cent
                     lower = math.sqrt((cbx - cax) ** 2 + (cby - cay) ** 2 + (cbz - caz) ** 2)
                     if lower - radius[a] - radius[b] >= best:
                         continue
-                    d = geometry_pair_distance(V, off, center, radius, a, b, Ma, Mb, wa, wb)
+                    d = geometry_pair_distance(V, NB, NO, off, center, radius, a, b, Ma, Mb, wa, wb)
                     if d < best:
                         best = d
                 out[k, p] = best
 
 
 @nb.njit(cache=True, error_model="numpy")
-def witnesses_one(Q, k, parent, code, idx_q, placement, axis, gjoint, V, off, center, radius,
+def witnesses_one(Q, k, parent, code, idx_q, placement, axis, gjoint, V, NB, NO, off, center, radius,
                   gpairs, poff, pairs, dist, pa, pb):
     """Signed distance and world witness points of link pairs ``pairs`` (K,) at configuration ``Q[k]``.
 
@@ -591,7 +617,7 @@ def witnesses_one(Q, k, parent, code, idx_q, placement, axis, gjoint, V, off, ce
         for g in range(poff[p], poff[p + 1]):
             a = gpairs[g, 0]
             b = gpairs[g, 1]
-            d = geometry_pair_distance(V, off, center, radius, a, b, oMi[gjoint[a]], oMi[gjoint[b]], wa, wb)
+            d = geometry_pair_distance(V, NB, NO, off, center, radius, a, b, oMi[gjoint[a]], oMi[gjoint[b]], wa, wb)
             if d < best:
                 best = d
                 for q in range(3):

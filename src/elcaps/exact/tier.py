@@ -127,7 +127,8 @@ class ExactTier:
         k, h = self._kin, self.hulls
         assert h is not None
         return (k.parent, k.code, k.idx_q, k.placement, k.axis, self._gjoint,
-                h.vertices, h.offsets, h.center, h.radius, self._gpairs, self.pair_offsets)
+                h.vertices, h.neighbors, h.neighbor_offsets, h.offsets, h.center, h.radius,
+                self._gpairs, self.pair_offsets)
 
     # -- queries ---------------------------------------------------------------------------------
     def collide(self, Q: np.ndarray, flagged: np.ndarray, stop_at_first: bool = False) -> np.ndarray:

@@ -790,6 +790,17 @@ KNOWN_UNSAFE_SRDF: dict[str, dict[str, Any]] = {
             ("gripper_left_motor_double_link", "gripper_left_fingertip_1_link", 0.1686),
             ("arm_right_5_link", "wrist_right_ft_link", 0.1186),
             ("arm_left_5_link", "wrist_left_ft_link", 0.1139)]},
+    # example-robot-data's panda_description/srdf/panda.srdf (10,000 configurations, seed 1)
+    "9b2de971460f19c13bc8cc437b674581e83ac0f2d717b47abf69e158b5591f6e": {
+        "robot": "panda", "samples": 10_000, "seed": 1, "unsafe": [
+            ("panda_link5", "panda_hand", 0.0705),
+            ("panda_link5", "panda_link7", 0.0634)]},
+    # example-robot-data's ur_description/srdf/ur5.srdf (10,000 configurations, seed 1)
+    "795fac2b33de90b3e950c84b5b4105b80f5195924fc678e9a8c42e4430e8e76c": {
+        "robot": "ur5", "samples": 10_000, "seed": 1, "unsafe": [
+            ("forearm_link", "wrist_3_link", 0.0770),
+            ("forearm_link", "wrist_2_link", 0.0450),
+            ("base_link", "upper_arm_link", 0.0354)]},
 }
 
 

@@ -1,0 +1,430 @@
+"""Motion checks for planners: is the straight segment between two configurations free?
+
+A segment from ``q0`` to ``q1`` is Pinocchio's interpolation ``pin.interpolate(model, q0, q1, t)``
+``= pin.integrate(model, q0, t * pin.difference(model, q0, q1))`` for ``t`` in [0, 1], so free-flyer,
+spherical and continuous (revolute-unbounded) joints follow their Lie group, not a straight line in
+the coordinates. It is checked at the ``n + 1`` configurations ``t = k / n``, ``k = 0 .. n`` (both
+ends included; the ends are ``q0`` and ``q1`` themselves).
+
+Order of the checks
+-------------------
+Coarse to fine, the way fast planners do: first the two ends ``k = 0, n``, then the midpoint, then
+the midpoints of the two halves, and so on (bisection order). Each level gathers the configurations
+of every segment that is still open into one batch and makes one compiled, parallel
+``checker.in_collision`` call; a segment closes at its first colliding configuration, so a segment
+that collides early costs a few configurations, not ``n + 1``. With ``earliest=True`` a colliding
+segment stays open for the configurations before its first collision found so far, and the
+reported fraction is the first colliding interpolated configuration along the segment.
+
+Resolution
+----------
+``resolution`` (default): a step in the tangent space, ``n = ceil(max_i |v_i| / resolution)`` with
+``v = pin.difference(model, q0, q1)`` (radians for rotations, metres for translations).
+
+``max_step`` (metres): a bound on how far any point of any shape moves between two consecutive
+checked configurations. Along the interpolation the tangent velocity ``v`` is constant, so the
+speed of a point ``x`` of a shape ``s`` is at most ``B_s = sum_j |v_j| R_js`` over the revolute
+joints ``j`` that move ``s`` (``R_js``: a bound on the distance from joint ``j``'s origin, which lies
+on its axis, to any point of ``s``), plus ``|v_j|`` for its prismatic joints, plus ``|v_lin| +
+|omega| R_0s`` for a free-flyer (constant body twist ``(v_lin, omega)``: the point moves at
+``|R (v_lin + omega x x_b)|``). ``R_js`` is the sum, over the joints from ``j`` down to the shape's
+joint, of their placement offsets (plus the largest travel of the prismatic ones), plus the
+farthest point of the shape from its joint's origin: the triangle inequality makes it an upper
+bound of that distance in every configuration. So ``n = ceil(max_s B_s / max_step)`` steps move
+no point of any shape more than ``max_step``.
+
+Exact tier
+----------
+``exact`` (an :class:`elcaps.exact.ExactTier` on the checker's pairs, or its mode ``"hulls"`` /
+``"meshes"``): a configuration whose shapes overlap is re-decided on the exact geometry for the
+overlapping pairs only (the shapes enclose the meshes, so a configuration free on the shapes is free
+on the exact geometry).
+"""
+
+from __future__ import annotations
+
+import math
+import weakref
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import InvalidValueError
+
+if TYPE_CHECKING:
+    from .checker import Checker
+    from .exact.tier import ExactTier
+
+DEFAULT_RESOLUTION = 0.02  # radians / metres per interpolation step in the tangent space
+
+_exact_tiers: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_plans: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_levers: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def motion_free(checker: Checker, q0: np.ndarray, q1: np.ndarray, resolution: float = DEFAULT_RESOLUTION,
+                max_step: float | None = None, exact: ExactTier | str | None = None,
+                earliest: bool = False) -> tuple[bool | np.ndarray, float | np.ndarray]:
+    """Whether the segments from ``q0`` to ``q1`` are free of self-collision.
+
+    Parameters
+    ----------
+    q0, q1 : (nq,) or (M, nq) start and end configurations.
+    resolution : positive float, the largest tangent-space step (rad or m) between two checked
+        configurations (ignored when ``max_step`` is given).
+    max_step : optional positive float, metres: the largest distance any point of any shape moves
+        between two checked configurations (see the module notes for the bound).
+    exact : optional ExactTier, ``"hulls"`` or ``"meshes"``: decide configurations whose shapes
+        overlap on the exact geometry.
+    earliest : if True, a colliding segment's fraction is its first colliding interpolated
+        configuration along the segment (more checks); by default the segment stops at the first
+        collision found in coarse-to-fine order.
+
+    Returns
+    -------
+    free : bool, or (M,) bool
+    fraction : float, or (M,) float64: ``k / n`` of the colliding configuration (see ``earliest``),
+        NaN for a free segment.
+
+    Raises
+    ------
+    InvalidValueError
+        For mismatched shapes, non-finite values, a non-positive resolution or max_step, an
+        unknown exact mode, or an exact tier on other pairs.
+    """
+    robot = checker.robot
+    Q0, single0 = robot.check_configurations(q0)
+    Q1, single1 = robot.check_configurations(q1)
+    if Q0.shape != Q1.shape:
+        raise InvalidValueError("q1 shape", tuple(np.shape(q1)), f"the shape of q0, {tuple(np.shape(q0))}")
+    steps = _steps(checker, Q0, Q1, resolution, max_step)
+    tier = _exact_tier(checker, exact)
+    free, fraction = _check_segments(checker, Q0, Q1, steps, tier, bool(earliest))
+    if single0 and single1:
+        return bool(free[0]), float(fraction[0])
+    return free, fraction
+
+
+def path_free(checker: Checker, path: np.ndarray, resolution: float = DEFAULT_RESOLUTION,
+              max_step: float | None = None, exact: ExactTier | str | None = None) -> bool:
+    """Whether every segment of a path ``(K, nq)`` (K ≥ 1 waypoints) is free.
+
+    The ``K - 1`` segments between consecutive waypoints are checked in one batched
+    :func:`motion_free`; a single waypoint is checked on its own.
+    """
+    P, single = checker.robot.check_configurations(path)
+    if single or len(P) == 1:
+        return not bool(_in_collision(checker, P[:1], _exact_tier(checker, exact))[0])
+    free, _ = motion_free(checker, P[:-1], P[1:], resolution=resolution, max_step=max_step, exact=exact)
+    return bool(np.all(free))
+
+
+# -- interpolation --------------------------------------------------------------------------------
+class _Plan:
+    """How to interpolate the configurations of one model, joint group by joint group."""
+
+    def __init__(self, model: pin.Model) -> None:
+        scalar_q, scalar_v, cont_q, cont_v, free_q, free_v, sph_q, sph_v, other = [], [], [], [], [], [], [], [], []
+        for j in model.joints[1:]:
+            name = j.shortname()
+            iq, iv = j.idx_q, j.idx_v
+            if j.nq == 1 and j.nv == 1:
+                scalar_q.append(iq)
+                scalar_v.append(iv)
+            elif name == "JointModelFreeFlyer":
+                free_q.append(iq)
+                free_v.append(iv)
+            elif name == "JointModelSpherical":
+                sph_q.append(iq)
+                sph_v.append(iv)
+            elif name.startswith("JointModelRevoluteUnbounded") or name.startswith("JointModelRUB"):
+                cont_q.append(iq)
+                cont_v.append(iv)
+            else:
+                other.append(j.id)
+        self.model = model
+        self.scalar = (np.array(scalar_q, dtype=np.int64), np.array(scalar_v, dtype=np.int64))
+        self.continuous = (np.array(cont_q, dtype=np.int64), np.array(cont_v, dtype=np.int64))
+        self.free = list(zip(free_q, free_v, strict=True))
+        self.spherical = list(zip(sph_q, sph_v, strict=True))
+        self.generic = bool(other)  # some joint type without a vectorised rule: pin.integrate per row
+
+
+def _plan(checker: Checker) -> _Plan:
+    plan = _plans.get(checker)
+    if plan is None:
+        plan = _plans[checker] = _Plan(checker.robot.model)
+    return plan
+
+
+def interpolate(model: pin.Model, q0: np.ndarray, v: np.ndarray, t: np.ndarray,
+                plan: _Plan | None = None) -> np.ndarray:
+    """Batched ``pin.integrate(model, q0[i], t[i] * v[i])``, i.e. ``pin.interpolate`` along ``v``.
+
+    Parameters
+    ----------
+    model : the Pinocchio model.
+    q0 : (K, nq) start configurations.
+    v : (K, nv) tangents ``pin.difference(model, q0, q1)``.
+    t : (K,) fractions.
+
+    Returns
+    -------
+    (K, nq) float64 configurations.
+    """
+    plan = plan or _Plan(model)
+    q0 = np.asarray(q0, dtype=np.float64)
+    tv = np.asarray(v, dtype=np.float64) * np.asarray(t, dtype=np.float64)[:, None]
+    if plan.generic:
+        return np.array([pin.integrate(model, a, b) for a, b in zip(q0, tv, strict=True)]).reshape(q0.shape)
+    out = q0.copy()
+    iq, iv = plan.scalar
+    out[:, iq] += tv[:, iv]
+    iq, iv = plan.continuous
+    if len(iq):
+        c, s = q0[:, iq], q0[:, iq + 1]
+        w = tv[:, iv]
+        cw, sw = np.cos(w), np.sin(w)
+        nc, ns = c * cw - s * sw, s * cw + c * sw
+        norm = np.hypot(nc, ns)
+        out[:, iq], out[:, iq + 1] = nc / norm, ns / norm
+    for iq, iv in plan.free:
+        quat0 = q0[:, iq + 3:iq + 7]
+        lin, ang = tv[:, iv:iv + 3], tv[:, iv + 3:iv + 6]
+        rot0 = _quat_matrix(quat0)
+        out[:, iq:iq + 3] = q0[:, iq:iq + 3] + np.einsum("kij,kj->ki", rot0, _exp_translation(lin, ang))
+        out[:, iq + 3:iq + 7] = _quat_compose(quat0, ang)
+    for iq, iv in plan.spherical:
+        out[:, iq:iq + 4] = _quat_compose(q0[:, iq:iq + 4], tv[:, iv:iv + 3])
+    return out
+
+
+def _quat_matrix(q: np.ndarray) -> np.ndarray:
+    """(K, 4) unit quaternions (x, y, z, w) → (K, 3, 3) rotation matrices."""
+    x, y, z, w = q.T
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], axis=-1),
+        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], axis=-1),
+        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], axis=-1),
+    ], axis=1)
+
+
+def _quat_compose(quat0: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """(K, 4) ``quat0 ⊗ exp(omega)``, normalised, signed like Pinocchio (positive dot with quat0)."""
+    theta = np.linalg.norm(omega, axis=1)
+    half = 0.5 * theta
+    small = theta < 1e-8
+    k = np.where(small, 0.5 - theta ** 2 / 48.0, np.sin(half) / np.where(small, 1.0, theta))
+    bx, by, bz = (omega * k[:, None]).T
+    bw = np.cos(half)
+    ax, ay, az, aw = quat0.T
+    res = np.stack([aw * bx + ax * bw + ay * bz - az * by,
+                    aw * by - ax * bz + ay * bw + az * bx,
+                    aw * bz + ax * by - ay * bx + az * bw,
+                    aw * bw - ax * bx - ay * by - az * bz], axis=-1)
+    sign = np.where((res * quat0).sum(axis=1) < 0, -1.0, 1.0)
+    return res * (sign / np.linalg.norm(res, axis=1))[:, None]
+
+
+def _exp_translation(lin: np.ndarray, ang: np.ndarray) -> np.ndarray:
+    """(K, 3) translation of ``exp6((lin, ang))``: ``V(ang) lin``."""
+    theta2 = (ang ** 2).sum(axis=1)
+    theta = np.sqrt(theta2)
+    small = theta < 1e-5
+    safe = np.where(small, 1.0, theta)
+    a = np.where(small, 0.5 - theta2 / 24.0, (1 - np.cos(theta)) / safe ** 2)
+    b = np.where(small, 1.0 / 6.0 - theta2 / 120.0, (theta - np.sin(theta)) / safe ** 3)
+    wxl = np.cross(ang, lin)
+    return lin + a[:, None] * wxl + b[:, None] * np.cross(ang, wxl)
+
+
+# -- resolution -----------------------------------------------------------------------------------
+def _positive(name: str, value: object) -> float:
+    expected = "a positive finite number"
+    if isinstance(value, bool):
+        raise InvalidValueError(name, value, expected)
+    try:
+        x = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InvalidValueError(name, value, expected) from None
+    if not (x > 0 and math.isfinite(x)):
+        raise InvalidValueError(name, value, expected)
+    return x
+
+
+def _tangents(checker: Checker, Q0: np.ndarray, Q1: np.ndarray) -> np.ndarray:
+    model = checker.robot.model
+    plan = _plan(checker)
+    if not (plan.free or plan.spherical or len(plan.continuous[0]) or plan.generic):
+        return Q1 - Q0  # only scalar joints: the difference is q1 - q0
+    return np.array([pin.difference(model, a, b) for a, b in zip(Q0, Q1, strict=True)]).reshape(len(Q0), model.nv)
+
+
+def _steps(checker: Checker, Q0: np.ndarray, Q1: np.ndarray, resolution: float,
+           max_step: float | None) -> tuple[np.ndarray, np.ndarray]:
+    """Tangents (M, nv) and step counts n (M,) int64 (≥ 1)."""
+    v = _tangents(checker, Q0, Q1)
+    if max_step is None:
+        res = _positive("resolution", resolution)
+        speed = np.abs(v).max(axis=1, initial=0.0) / res
+    else:
+        speed = point_speed_bound(checker, v) / _positive("max_step", max_step)
+    n = np.maximum(1, np.ceil(speed - 1e-9)).astype(np.int64)
+    return v, n
+
+
+def lever_arms(checker: Checker) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Configuration-independent lever arms of every tangent coordinate on every shape.
+
+    Returns
+    -------
+    linear : (nv, S) float64, 1 where tangent coordinate ``i`` translates shape ``s`` (prismatic
+        joint or a free-flyer's linear part, which counts as one Euclidean block), else 0.
+    angular : (nv, S) float64, ``R_js`` where coordinate ``i`` rotates shape ``s``, else 0.
+    blocks : (nv,) int64, the block each coordinate belongs to (a free-flyer's 3 linear, its 3
+        angular, a spherical joint's 3 coordinates are one block each; other coordinates alone).
+    """
+    robot, body = checker.robot, checker.body
+    model = robot.model
+    nv, shapes = model.nv, body.shapes
+    linear = np.zeros((nv, len(shapes)))
+    angular = np.zeros((nv, len(shapes)))
+    blocks = np.arange(nv, dtype=np.int64)
+    # joint-to-joint offset bounds: |placement translation| (+ prismatic travel)
+    offset = np.zeros(model.njoints)
+    for j in model.joints[1:]:
+        jid = j.id
+        offset[jid] = np.linalg.norm(model.jointPlacements[jid].translation)
+    for j in model.joints[1:]:
+        name = j.shortname()
+        if _prismatic(name):  # its travel moves its own origin away from its parent's
+            lo, hi = model.lowerPositionLimit[j.idx_q], model.upperPositionLimit[j.idx_q]
+            travel = max(abs(lo), abs(hi))
+            if not math.isfinite(travel):
+                raise InvalidValueError(f"limits of prismatic joint {model.names[j.id]!r}", [lo, hi],
+                                        "finite limits (max_step needs a bound on the lever arms)")
+            offset[j.id] += travel
+        elif name == "JointModelPlanar":
+            raise InvalidValueError("joint type", name, "no planar joint (max_step has no lever-arm bound "
+                                    "for it; use resolution)")
+        if name in ("JointModelFreeFlyer", "JointModelSpherical"):
+            blocks[j.idx_v:j.idx_v + 3] = j.idx_v
+            if name == "JointModelFreeFlyer":
+                blocks[j.idx_v + 3:j.idx_v + 6] = j.idx_v + 3
+    for s, ls in enumerate(shapes):
+        frame = model.frames[robot.frame_ids[ls.link]]
+        m = frame.placement
+        _, p = ls.shape.transformed(m.rotation, m.translation).packed()
+        z = p[[5, 8, 11]]
+        reach = max(np.linalg.norm(p[0:3] - p[15] * z), np.linalg.norm(p[0:3] + p[15] * z)) + p[12:15].max()
+        jid = int(frame.parentJoint)
+        arm = reach  # bound on |x - origin(jid)| for x in the shape
+        while jid > 0:
+            j = model.joints[jid]
+            name = j.shortname()
+            iv = j.idx_v
+            if name == "JointModelFreeFlyer":
+                linear[iv:iv + 3, s] = 1.0
+                angular[iv + 3:iv + 6, s] = arm
+            elif _prismatic(name):
+                linear[iv:iv + j.nv, s] = 1.0
+            else:  # revolute (any axis), continuous, spherical: origin on the rotation axis / centre
+                angular[iv:iv + j.nv, s] = arm
+            arm += offset[jid]
+            jid = model.parents[jid]
+    return linear, angular, blocks
+
+
+def _prismatic(name: str) -> bool:
+    return name.startswith("JointModelPrismatic") or name in ("JointModelPX", "JointModelPY", "JointModelPZ")
+
+
+def point_speed_bound(checker: Checker, v: np.ndarray) -> np.ndarray:
+    """(M,) bound on the distance any point of any shape moves along each segment's tangent ``v (M, nv)``.
+
+    ``max_s sum_blocks |v_block| * arm(block, s)`` with Euclidean norms over the coordinate blocks of
+    :func:`lever_arms`: the point's speed is at most this all along the interpolation.
+    """
+    levers = _levers.get(checker)
+    if levers is None:
+        levers = _levers[checker] = lever_arms(checker)
+    linear, angular, blocks = levers
+    v = np.asarray(v, dtype=np.float64)
+    if linear.shape[1] == 0:
+        return np.zeros(len(v))
+    uniq, inverse = np.unique(blocks, return_inverse=True)
+    norms = np.sqrt(np.stack([(v[:, inverse == b] ** 2).sum(axis=1) for b in range(len(uniq))], axis=1))
+    first = np.array([np.flatnonzero(inverse == b)[0] for b in range(len(uniq))])
+    lever = linear[first] + angular[first]  # (blocks, S): a block is all-linear or all-angular
+    return (norms @ lever).max(axis=1)
+
+
+# -- checking -------------------------------------------------------------------------------------
+def _exact_tier(checker: Checker, exact: ExactTier | str | None) -> ExactTier | None:
+    if exact is None:
+        return None
+    from .exact.tier import MODES, ExactTier
+
+    if isinstance(exact, ExactTier):
+        if exact.pairs != [tuple(p) for p in checker.pairs] or exact.robot is not checker.robot:
+            raise InvalidValueError("exact", repr(exact), "an ExactTier on the checker's robot and pairs")
+        return exact
+    if not isinstance(exact, str) or exact not in MODES:
+        raise InvalidValueError("exact", exact, "None, an ExactTier, or one of: " + ", ".join(MODES))
+    tiers = _exact_tiers.setdefault(checker, {})
+    if exact not in tiers:
+        tiers[exact] = ExactTier(checker.robot, checker.pairs, mode=exact)
+    return tiers[exact]
+
+
+def _in_collision(checker: Checker, Q: np.ndarray, tier: ExactTier | None) -> np.ndarray:
+    hit = np.asarray(checker.in_collision(Q), dtype=bool).reshape(len(Q))
+    if tier is not None and hit.any():
+        rows = np.flatnonzero(hit)
+        flagged = checker.distances(Q[rows], cutoff=0.0) < 0
+        hit[rows] = tier.in_collision(Q[rows], flagged)
+    return hit
+
+
+def _check_segments(checker: Checker, Q0: np.ndarray, Q1: np.ndarray, steps: tuple[np.ndarray, np.ndarray],
+                    tier: ExactTier | None, earliest: bool) -> tuple[np.ndarray, np.ndarray]:
+    v, n = steps
+    M = len(Q0)
+    plan = _plan(checker)
+    model = checker.robot.model
+    first = n + 1  # smallest colliding index found per segment (n + 1: none)
+
+    def check(seg: np.ndarray, k: np.ndarray) -> None:
+        if not len(seg):
+            return
+        t = k / n[seg]
+        Q = interpolate(model, Q0[seg], v[seg], t, plan)
+        end = k == n[seg]
+        Q[end] = Q1[seg[end]]
+        Q[k == 0] = Q0[seg[k == 0]]
+        hit = _in_collision(checker, Q, tier)
+        np.minimum.at(first, seg[hit], k[hit])
+
+    # level 0: both ends
+    seg = np.repeat(np.arange(M), 2)
+    k = np.stack([np.zeros(M, dtype=np.int64), n], axis=1).reshape(-1)
+    check(seg, k)
+    # open intervals (lo, hi) with an unchecked index inside, per still-open segment
+    lo, hi, iseg = np.zeros(M, dtype=np.int64), n.copy(), np.arange(M)
+    while len(iseg):
+        keep = hi - lo >= 2
+        if earliest:
+            keep &= lo + 1 < first[iseg]
+        else:
+            keep &= first[iseg] > n[iseg]
+        lo, hi, iseg = lo[keep], hi[keep], iseg[keep]
+        if not len(iseg):
+            break
+        mid = (lo + hi) // 2
+        todo = mid < first[iseg] if earliest else slice(None)
+        check(iseg[todo], mid[todo])
+        lo, hi, iseg = np.concatenate([lo, mid]), np.concatenate([mid, hi]), np.concatenate([iseg, iseg])
+    free = first > n
+    fraction = np.where(free, np.nan, first / n)
+    return free, fraction

@@ -10,7 +10,6 @@ by a function that fails the test if it is called.
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -124,6 +123,14 @@ def test_demo_and_workspace_out_must_be_a_folder(capsys, in_tmp, no_fit):
     assert files_under(in_tmp) == [in_tmp / "plain"]
 
 
+def test_pairs_srdf_out_is_a_directory(capsys, in_tmp):
+    status, _, err = run(["pairs", "panda", "--model", "shipped", "--oracle", "shapes", "--samples", "20",
+                          "--no-progress", "--srdf-out", str(in_tmp)], capsys)
+    assert status == 2
+    one_line_error(err, "--srdf-out", "is a directory")
+    assert files_under(in_tmp) == []
+
+
 def test_an_os_error_at_the_write_is_one_line(capsys, in_tmp, monkeypatch):
     """A disk that fills up between the check and the write: one line naming the file, exit 2."""
     import elcaps.render
@@ -234,8 +241,7 @@ def test_check_states_its_pairs_and_their_source(capsys, in_tmp):
 
 # -- real processes: exit status and pipes -------------------------------------------------------------
 def cli(*argv: str, **kwargs) -> subprocess.Popen:
-    env = dict(os.environ, PYTHONWARNINGS="ignore")
-    return subprocess.Popen([sys.executable, "-m", "elcaps.cli.main", *argv], env=env,
+    return subprocess.Popen([sys.executable, "-m", "elcaps.cli.main", *argv],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, **kwargs)
 
 

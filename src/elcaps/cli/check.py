@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
         body = body.with_pairs(pairs)
     checker = Checker(robot, body, method=args.method)
     d = checker.distances(q, cutoff=args.cutoff)
-    hit = checker.in_collision(q)
+    hit = np.asarray(checker.in_collision(q), dtype=bool)
     closest = d.argmin(axis=1) if checker.n_pairs else np.zeros(len(q), dtype=int)
     if args.json:
         print_json({
@@ -102,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
           f"method {args.method}")
     rows = []
     for k in range(len(q)):
-        row = {"config": k, "in_collision": "yes" if hit[k] else "no"}
+        row: dict[str, object] = {"config": k, "in_collision": "yes" if hit[k] else "no"}
         if checker.n_pairs:
             p = closest[k]
             row.update({"min_distance_m": float(d[k, p]), "closest_pair": " - ".join(checker.pairs[p]),

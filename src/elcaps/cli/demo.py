@@ -79,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
     D = checker.distances(Q)
     dist_s = time.perf_counter() - t0
     t0 = time.perf_counter()
-    hits = checker.in_collision(Q)
+    hits = np.asarray(checker.in_collision(Q), dtype=bool)
     coll_s = time.perf_counter() - t0
     name, q_post = _posture(robot)
     post_min = float(checker.min_distance(q_post))

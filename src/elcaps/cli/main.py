@@ -13,6 +13,9 @@ Exit statuses and what is printed:
 - 1, quietly: stdout was closed early (``elcaps check ... | head``): Python's documented recipe
   for ``BrokenPipeError`` (stdout sent to ``os.devnull``, nothing on stderr);
 - 130: interrupted (Ctrl-C).
+
+Python warnings raised by the library (an unsafe SRDF, an old model file without a URDF identity)
+are printed as one line each, ``elcaps CMD: warning: ...``, on stderr.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ import argparse
 import importlib
 import os
 import sys
+import warnings
 from collections.abc import Sequence
 
 from ..errors import ElcapsError
@@ -85,8 +89,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return EXIT_BAD_INPUT
     prefix = f"elcaps {args.command}: error:"
+
+    def one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+        sys.stderr.write(f"elcaps {args.command}: warning: {_one_line(str(message))}\n")
+
     try:
-        status = int(args.func(args) or 0)
+        with warnings.catch_warnings():
+            warnings.showwarning = one_line_warning
+            status = int(args.func(args) or 0)
         sys.stdout.flush()  # a closed pipe shows here, not at exit
         return status
     except BrokenPipeError:

@@ -13,7 +13,10 @@ from .common import (
     format_table,
     load_robot_from_args,
     model_file,
+    non_negative_int,
+    positive_int,
     print_json,
+    seed,
 )
 
 #: Default sample count of the command: Talos (1,326 pairs on the meshes) in about a minute on 2 cores.
@@ -26,10 +29,6 @@ def _check_flags(args: argparse.Namespace) -> None:
     """The numeric flags, checked before any work; errors name the flag as typed."""
     from ..errors import InvalidValueError
 
-    if args.samples < 0:
-        raise InvalidValueError("--samples", args.samples, "an integer >= 0")
-    if args.audit_samples < 1:
-        raise InvalidValueError("--audit-samples", args.audit_samples, "an integer >= 1")
     if args.always_fraction is not None and not 0.0 < args.always_fraction <= 1.0:
         raise InvalidValueError("--always-fraction", args.always_fraction, "a number in (0, 1]")
 
@@ -39,9 +38,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_robot_argument(p)
     p.add_argument("--srdf-out", default=None, metavar="FILE",
                    help="write the disabled pairs as an SRDF with reason=\"…\"")
-    p.add_argument("--samples", type=int, default=CLI_SAMPLES, metavar="N",
+    p.add_argument("--samples", type=non_negative_int, default=CLI_SAMPLES, metavar="N",
                    help=f"random configurations sampled for every rule (default: {CLI_SAMPLES})")
-    p.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the samples (default: 0)")
+    p.add_argument("--seed", type=seed, default=0, metavar="S", help="seed of the samples (default: 0)")
     p.add_argument("--oracle", choices=("meshes", "shapes"), default="meshes",
                    help="collision test: coal on the meshes (default, as MoveIt) or the fitted shapes "
                         "(quicker, but it can disable pairs whose meshes collide)")
@@ -63,9 +62,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--audit", action="store_true",
                    help="audit the pairs the SRDF (--srdf, or the robot's own) switches off on the meshes "
                         "(a robot without SRDF: the generated matrix's); exit 1 if one collides")
-    p.add_argument("--audit-samples", type=int, default=AUDIT_SAMPLES, metavar="N",
+    p.add_argument("--audit-samples", type=positive_int, default=AUDIT_SAMPLES, metavar="N",
                    help=f"fresh configurations of the audit (default: {AUDIT_SAMPLES})")
-    p.add_argument("--audit-seed", type=int, default=None, metavar="S",
+    p.add_argument("--audit-seed", type=seed, default=None, metavar="S",
                    help="seed of the audit's configurations (default: 1, or --seed + 1)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     add_json_argument(p)

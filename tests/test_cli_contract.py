@@ -254,7 +254,9 @@ def test_broken_pipe_exits_quietly(tmp_path):
     err = proc.stderr.read().decode()
     assert proc.wait(timeout=120) == 1, err
     assert b"active link pairs" in first
-    assert err == ""
+    # nothing about the pipe: no traceback, no error line (one-line library warnings may precede it)
+    assert "Traceback" not in err and "Broken pipe" not in err and "BrokenPipe" not in err, err
+    assert all(": warning: " in line for line in err.splitlines()), err
 
 
 def test_bad_output_exit_status_in_a_real_process(tmp_path):

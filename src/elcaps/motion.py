@@ -57,6 +57,8 @@ if TYPE_CHECKING:
     from .exact.tier import ExactTier
 
 DEFAULT_RESOLUTION = 0.02  # radians / metres per interpolation step in the tangent space
+PARALLEL_MIN = 1024  # levels with fewer configurations are checked in serial chunks
+SERIAL_CHUNK = 64  # at most elcaps.checker.SERIAL_MAX: one in_collision call on the calling thread
 
 _exact_tiers: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 _plans: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -379,7 +381,11 @@ def _exact_tier(checker: Checker, exact: ExactTier | str | None) -> ExactTier | 
 
 
 def _in_collision(checker: Checker, Q: np.ndarray, tier: ExactTier | None) -> np.ndarray:
-    hit = np.asarray(checker.in_collision(Q), dtype=bool).reshape(len(Q))
+    if len(Q) < PARALLEL_MIN:  # serial chunks: waking the worker threads costs more than it saves
+        hit = np.concatenate([np.asarray(checker.in_collision(Q[i:i + SERIAL_CHUNK]), dtype=bool).reshape(-1)
+                              for i in range(0, len(Q), SERIAL_CHUNK)])
+    else:
+        hit = np.asarray(checker.in_collision(Q), dtype=bool).reshape(len(Q))
     if tier is not None and hit.any():
         rows = np.flatnonzero(hit)
         flagged = checker.distances(Q[rows], cutoff=0.0) < 0

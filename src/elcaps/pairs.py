@@ -14,6 +14,7 @@ import hashlib
 import importlib
 import sys
 import warnings
+import weakref
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -101,21 +102,56 @@ def srdf_disabled_pairs(robot: Robot, srdf_path: str | None = None) -> dict[Pair
     """The robot's SRDF ``<disable_collisions>`` pairs among ``robot.links`` -> reason.
 
     Entries naming a link without collision geometry are left out (they disable nothing).
-    ``srdf_path`` defaults to ``robot.srdf_path``; no SRDF gives ``{}``.
+    ``srdf_path`` defaults to ``robot.srdf_path``; no SRDF gives ``{}``. The SRDF's names are
+    checked (:func:`check_srdf`) and a known-unsafe file warned about (:func:`warn_if_unsafe`),
+    once per robot and file.
     """
     from .srdf import read_disabled_pairs
 
     path = srdf_path if srdf_path is not None else robot.srdf_path
     if path is None:
         return {}
-    check_srdf(robot, path, stacklevel=4)
-    warn_if_unsafe(path, stacklevel=4)
+    srdf_checks(robot, path, stacklevel=5)
     idx = _index(robot)
     out: dict[Pair, str] = {}
     for (a, b), reason in read_disabled_pairs(path).items():
         if a in idx and b in idx and a != b:
             out[ordered_pair(robot, a, b)] = reason
     return {p: out[p] for p in _sort_pairs(robot, out)}
+
+
+_CHECKED: weakref.WeakKeyDictionary[Any, set[str]] = weakref.WeakKeyDictionary()
+
+
+def srdf_checks(robot: Robot, srdf_path: str | Path | None = None, stacklevel: int = 4) -> dict[Pair, float]:
+    """:func:`check_srdf` and :func:`warn_if_unsafe` for ``robot`` and an SRDF, once per (robot, file).
+
+    :func:`elcaps.robot.load_robot` calls it, so a known-unsafe SRDF warns once at load and not
+    again at every :func:`default_pairs`. Returns the known-unsafe pairs ({} if none or unknown).
+    """
+    path = srdf_path if srdf_path is not None else robot.srdf_path
+    if path is None:
+        return {}
+    key = str(Path(path).resolve())
+    done = _CHECKED.setdefault(robot, set())
+    if key in done:
+        return known_unsafe_pairs(path)
+    check_srdf(robot, path, stacklevel=stacklevel + 1)
+    done.add(key)
+    return warn_if_unsafe(path, stacklevel=stacklevel + 1, kept_active=not getattr(robot, "accept_srdf", False))
+
+
+def srdf_unsafe_pairs(robot: Robot, srdf_path: str | Path | None = None) -> list[Pair]:
+    """The pairs an SRDF switches off that the shipped audit table (:data:`KNOWN_UNSAFE_SRDF`) saw collide.
+
+    Only pairs of two links of ``robot.links``, ordered and sorted; [] for an SRDF not in the table.
+    """
+    path = srdf_path if srdf_path is not None else robot.srdf_path
+    if path is None:
+        return []
+    idx = _index(robot)
+    found = {ordered_pair(robot, a, b) for a, b in known_unsafe_pairs(path) if a in idx and b in idx and a != b}
+    return _sort_pairs(robot, found)
 
 
 def _table_one(robot: Robot) -> list[Pair] | None:
@@ -136,15 +172,23 @@ def _table_one(robot: Robot) -> list[Pair] | None:
     return pairs
 
 
-def default_pairs(robot: Robot) -> list[Pair]:
+def default_pairs(robot: Robot, accept_srdf: bool | None = None) -> list[Pair]:
     """The active pairs a model gets when it is fitted (cheap: no sampling).
 
     - the paper's humanoid: the paper's Table I likely pairs (``elcaps.paper_humanoid``);
     - every robot: all pairs minus the ``Adjacent`` and the rigid (same-joint) ones;
-    - a robot with an SRDF: minus its ``<disable_collisions>`` too. For Talos, Panda and UR5 this is
-      exactly the set Pinocchio's ``addAllCollisionPairs`` + ``removeCollisionPairs`` leaves (887 for
-      Talos: their SRDFs disable every adjacent pair); an SRDF that leaves adjacent pairs on
-      (kinova's: ``link_base``–``link_1``, whose meshes touch in every configuration) still gets them off.
+    - a robot with an SRDF: minus its ``<disable_collisions>`` too, **except** the pairs that the
+      shipped audit table (:data:`KNOWN_UNSAFE_SRDF`) saw collide on the meshes: those stay active
+      (whichever rule would switch them off; an :class:`UnsafeSRDFWarning` says so once), unless
+      ``accept_srdf``. An SRDF that leaves adjacent pairs on (kinova's: ``link_base``–``link_1``,
+      whose meshes touch in every configuration) still gets them off.
+
+    Parameters
+    ----------
+    robot : the robot.
+    accept_srdf : follow the SRDF exactly (switch off its known-colliding pairs too, as Pinocchio's
+        ``removeCollisionPairs`` does: 887 pairs for Talos). Default ``robot.accept_srdf``
+        (``load_robot(..., accept_srdf=True)``, CLI ``--accept-srdf``), else False.
 
     Returns
     -------
@@ -153,9 +197,13 @@ def default_pairs(robot: Robot) -> list[Pair]:
     table = _table_one(robot)
     if table is not None:
         return table
+    if accept_srdf is None:
+        accept_srdf = bool(getattr(robot, "accept_srdf", False))
     off = set(rigid_pairs(robot)) | set(adjacent_pairs(robot))
     if robot.srdf_path is not None:
         off |= set(srdf_disabled_pairs(robot))
+        if not accept_srdf:
+            off -= set(srdf_unsafe_pairs(robot))
     return [p for p in all_pairs(robot) if p not in off]
 
 
@@ -820,17 +868,25 @@ def known_unsafe_pairs(srdf_path: str | Path) -> dict[Pair, float]:
     return {(a, b): float(r) for a, b, r in entry["unsafe"]}
 
 
-def warn_if_unsafe(srdf_path: str | Path, stacklevel: int = 3) -> dict[Pair, float]:
-    """Warn (:class:`UnsafeSRDFWarning`) when an SRDF is known to switch off colliding pairs; return them."""
+def warn_if_unsafe(srdf_path: str | Path, stacklevel: int = 3, kept_active: bool = True) -> dict[Pair, float]:
+    """Warn (:class:`UnsafeSRDFWarning`) when an SRDF is known to switch off colliding pairs; return them.
+
+    ``kept_active``: the message says elcaps keeps those pairs active (the default policy of
+    :func:`default_pairs`); False: it says their collisions are missed (the SRDF was accepted).
+    """
     bad = known_unsafe_pairs(srdf_path)
     if bad:
         entry = KNOWN_UNSAFE_SRDF[file_digest(srdf_path)]
         names = ", ".join(f"{a}–{b} ({100 * r:.1f} %)" for (a, b), r in bad.items())
-        warnings.warn(
-            f"{srdf_path} switches off {len(bad)} link pairs whose meshes collide (audit of {entry['samples']} "
-            f"configurations, seed {entry['seed']}): {names}; their collisions are missed. "
-            f"Generate pairs with `elcaps pairs {entry['robot']} --srdf-out FILE` or accept the risk.",
-            UnsafeSRDFWarning, stacklevel=stacklevel)
+        head = (f"{srdf_path} switches off {len(bad)} link pairs whose meshes collide (audit of {entry['samples']} "
+                f"configurations, seed {entry['seed']}): {names}; ")
+        if kept_active:
+            tail = ("elcaps keeps them active (default_pairs, fit, check --srdf, validate); pass accept_srdf=True "
+                    "/ --accept-srdf to switch them off as the SRDF says and miss their collisions.")
+        else:
+            tail = (f"the SRDF was accepted (accept_srdf), so their collisions are missed. Generate pairs with "
+                    f"`elcaps pairs {entry['robot']} --srdf-out FILE` instead.")
+        warnings.warn(head + tail, UnsafeSRDFWarning, stacklevel=stacklevel)
     return bad
 
 

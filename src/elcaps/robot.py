@@ -52,6 +52,9 @@ class Robot:
         Every URDF link's parent link (None for the root), fixed joints included.
     frame_ids : dict[str, int]
         Pinocchio frame index of every link in ``links``.
+    accept_srdf : bool
+        Follow the SRDF's ``<disable_collisions>`` exactly, known-colliding pairs included
+        (:func:`elcaps.pairs.default_pairs`); default False: those pairs stay active.
     """
 
     name: str
@@ -65,6 +68,7 @@ class Robot:
     frame_ids: dict[str, int]
     _vertices: dict[str, np.ndarray] = field(repr=False)
     _geometries: dict[str, list[int]] = field(repr=False)
+    accept_srdf: bool = False
     _unit_groups: list[tuple[str, str, slice]] = field(init=False, repr=False)
     _unit_slices: list[slice] = field(init=False, repr=False)
 
@@ -339,6 +343,7 @@ def load_robot(
     package_dirs: Sequence[str | os.PathLike] | None = None,
     srdf: str | os.PathLike | None = None,
     free_flyer: bool | None = None,
+    accept_srdf: bool = False,
 ) -> Robot:
     """Load a robot by known name (``talos``, ``g1``, ``panda``, ``ur5``, ``paper-humanoid``) or URDF path.
 
@@ -350,6 +355,14 @@ def load_robot(
     srdf : an SRDF file; known robots default to their shipped SRDF.
     free_flyer : give the root a free-flyer joint; known robots default to what their
         example-robot-data loader does, URDF paths to False.
+    accept_srdf : follow the SRDF's disabled pairs exactly, also those the shipped audit table
+        (``elcaps.pairs.KNOWN_UNSAFE_SRDF``) saw collide on the meshes (default: they stay active).
+
+    The SRDF is checked once the robot is built (``elcaps.pairs.check_srdf``): another robot's
+    SRDF raises :class:`MalformedSRDFError`, unknown names give an ``SRDFNameWarning``, a
+    known-unsafe file an ``UnsafeSRDFWarning``. When Pinocchio rejects the SRDF's group states
+    (``loadReferenceConfigurations``), the file's disabled pairs are still used and an
+    ``SRDFNameWarning`` names the file and Pinocchio's reason (no reference configurations).
     """
     key = str(name_or_path)
     if key in KNOWN_ROBOTS:
@@ -377,12 +390,6 @@ def load_robot(
     except (RuntimeError, ValueError) as exc:
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise MalformedURDFError(str(urdf), reason) from None
-    if srdf_path is not None:
-        try:
-            pin.loadReferenceConfigurations(model, str(srdf_path), False)
-        except (RuntimeError, ValueError):
-            pass  # an SRDF without usable reference configurations is still valid for pairs
-
     vertices: dict[str, list[np.ndarray]] = {}
     geometries: dict[str, list[int]] = {}
     frame_ids: dict[str, int] = {}
@@ -404,11 +411,29 @@ def load_robot(
         arr = np.ascontiguousarray(np.vstack(vertices[link]))
         arr.flags.writeable = False
         merged[link] = arr
-    return Robot(
+    robot = Robot(
         name=name, urdf_path=urdf, srdf_path=srdf_path, model=model, collision_model=collision,
         links=links, link_parent=link_parent, link_joint_type=joint_type, frame_ids=frame_ids,
-        _vertices=merged, _geometries=geometries,
+        _vertices=merged, _geometries=geometries, accept_srdf=bool(accept_srdf),
     )
+    if srdf_path is not None:
+        _load_srdf(robot, srdf_path)
+    return robot
+
+
+def _load_srdf(robot: Robot, srdf_path: Path) -> None:
+    """Check the SRDF against the robot (may raise), warn once if unsafe, load its reference states."""
+    import warnings
+
+    from .pairs import SRDFNameWarning, srdf_checks
+
+    srdf_checks(robot, srdf_path, stacklevel=4)  # MalformedSRDFError for a broken or foreign file
+    try:
+        pin.loadReferenceConfigurations(robot.model, str(srdf_path), False)
+    except (RuntimeError, ValueError) as exc:
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        warnings.warn(f"{srdf_path}: Pinocchio rejected its group states ({reason}); no reference "
+                      f"configurations loaded, its disabled pairs are still used", SRDFNameWarning, stacklevel=4)
 
 
 def _count_visual_links(urdf: Path) -> int:

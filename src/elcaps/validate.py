@@ -10,8 +10,17 @@ gap ``shape − hull`` is never positive (beyond 1e-9 m) and its median / 95th p
 tight the fit is. Finally every collision vertex of every link is tested against the union of
 that link's shapes (enclosure).
 
-A fit passes when it has no false negative, encloses every vertex and never exceeds the hull
-distance. The same configurations are run for every fit given (by default the chosen model and
+Two kinds of missed collision are counted. (a) False negatives: an active pair whose meshes
+collide and whose shapes do not. (b) Collisions through switched-off pairs: every pair NOT in the
+model's active list is run through coal on the meshes too; those that collide are split into
+pairs "by design" (direct parent–child pairs, MoveIt's Adjacent rule, and rigid pairs with a
+constant relative pose: reported, never a failure) and the rest (a collision the checker cannot
+see). The report leads with the free rejection: among the configurations free on the meshes
+(active pairs), the fraction the shapes call colliding, and the pairs responsible.
+
+A fit passes when it has no false negative, no configuration where a switched-off pair other
+than a by-design one collides (unless ``accept_disabled``), encloses every vertex and never
+exceeds the hull distance. The same configurations are run for every fit given (by default the chosen model and
 the circular-capsule-only fit), so their false-positive rates compare directly.
 """
 
@@ -69,6 +78,18 @@ class FitValidation:
         ``shape distance − mesh distance`` on the mesh-distance samples where the meshes are apart.
     seconds : dict[str, float]
         Fitting (if done here) and checker time.
+    free_configs, free_rejected : int
+        Configurations free on the meshes (active pairs), and how many of them the shapes call colliding.
+    free_rejection_pairs : list[dict]
+        The pairs responsible, most first: ``pair``, ``jointly`` (free configurations this pair's
+        shapes reject, possibly with others), ``alone`` (this pair the only one rejecting).
+    switched_off : SwitchedOffPairs | None
+        Collisions on the meshes of the pairs not in the active list (shared by all fits), None if not run.
+    switched_off_called_free : int
+        Configurations where a non-by-design switched-off pair collides and these shapes call the
+        configuration free (the checker's answer is wrong there, not only the pair's).
+    accept_disabled : bool
+        The switched-off pairs' collisions were accepted (they do not fail the fit).
     """
 
     name: str
@@ -83,6 +104,12 @@ class FitValidation:
     distance_violations: int
     mesh_gaps: np.ndarray
     seconds: dict[str, float] = field(default_factory=dict)
+    free_configs: int = 0
+    free_rejected: int = 0
+    free_rejection_pairs: list[dict[str, Any]] = field(default_factory=list)
+    switched_off: SwitchedOffPairs | None = None
+    switched_off_called_free: int = 0
+    accept_disabled: bool = False
 
     # -- totals ----------------------------------------------------------------------------------
     @property
@@ -122,9 +149,21 @@ class FitValidation:
         return float(np.percentile(self.hull_gaps, 95)) if len(self.hull_gaps) else float("nan")
 
     @property
+    def free_rejection(self) -> float:
+        """Among configurations free on the meshes, the fraction the shapes call colliding (NaN if none free)."""
+        return self.free_rejected / self.free_configs if self.free_configs else float("nan")
+
+    @property
+    def missed_switched_off(self) -> int:
+        """Configurations where a switched-off pair that is not by design collides on the meshes."""
+        return self.switched_off.rest_configs if self.switched_off is not None else 0
+
+    @property
     def passed(self) -> bool:
-        """No false negative, every vertex enclosed, no distance above the hull distance."""
-        return self.false_negatives == 0 and self.vertices_outside == 0 and self.distance_violations == 0
+        """No false negative, no collision through a switched-off pair (by-design pairs aside, unless
+        ``accept_disabled``), every vertex enclosed, no distance above the hull distance."""
+        return (self.false_negatives == 0 and self.vertices_outside == 0 and self.distance_violations == 0
+                and (self.accept_disabled or self.missed_switched_off == 0))
 
     def to_dict(self) -> dict[str, Any]:
         fn, fp, tp, tn = (int(v) for v in self.config_counts)
@@ -135,7 +174,14 @@ class FitValidation:
             for p, c in zip(self.pairs, self.counts, strict=True) if c[0] or c[1] or c[2]
         ]
         out: dict[str, Any] = {
+            "free_rejection": self.free_rejection,
+            "free_rejection_pairs": list(self.free_rejection_pairs),
+            "free_configurations": self.free_configs,
+            "free_rejected": self.free_rejected,
             "false_negatives": self.false_negatives,
+            "missed_switched_off": self.missed_switched_off,
+            "switched_off_called_free": self.switched_off_called_free,
+            "accept_disabled": self.accept_disabled,
             "false_positives": self.false_positives,
             "true_positives": self.true_positives,
             "true_negatives": self.true_negatives,
@@ -171,6 +217,49 @@ class FitValidation:
 
 
 @dataclass(frozen=True)
+class SwitchedOffPairs:
+    """Coal on the meshes of the pairs NOT in the active list, on the validation's configurations.
+
+    Attributes
+    ----------
+    pairs : list[(a, b)]
+        The D switched-off pairs (every pair of links with geometry minus the active ones).
+    collisions : (D,) int array
+        Configurations in which each pair's meshes collide.
+    by_design : (D,) bool array
+        Direct parent–child pairs (MoveIt's Adjacent rule) and rigid pairs (same joint: constant
+        relative pose, so colliding means touching in every configuration): reported, never a failure.
+    rest_configs : int
+        Configurations where some switched-off pair that is not by design collides (missed collisions).
+    by_design_configs : int
+        Configurations where some by-design pair collides.
+    samples : int
+    """
+
+    pairs: list[tuple[str, str]]
+    collisions: np.ndarray
+    by_design: np.ndarray
+    rest_configs: int
+    by_design_configs: int
+    samples: int
+
+    def rows(self, by_design: bool) -> list[dict[str, Any]]:
+        """The colliding pairs of one group, most collisions first: pair, collisions, rate."""
+        idx = [i for i in np.argsort(-self.collisions, kind="stable")
+               if self.collisions[i] > 0 and bool(self.by_design[i]) == by_design]
+        return [{"pair": list(self.pairs[i]), "collisions": int(self.collisions[i]),
+                 "rate": float(self.collisions[i]) / self.samples if self.samples else 0.0,
+                 "every_sample": bool(self.collisions[i] == self.samples)} for i in idx]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "pairs": len(self.pairs), "by_design_pairs": int(self.by_design.sum()),
+            "missed_configurations": self.rest_configs, "by_design_configurations": self.by_design_configs,
+            "missed": self.rows(False), "by_design": self.rows(True),
+        }
+
+
+@dataclass(frozen=True)
 class ValidationResult:
     """The result of :func:`validate`: one :class:`FitValidation` per fit, on the same configurations.
 
@@ -189,6 +278,9 @@ class ValidationResult:
         Fraction of (configuration, pair) samples where the meshes collide.
     seconds : dict[str, float]
         Time of each stage and ``total``.
+    switched_off : SwitchedOffPairs | None
+        Collisions of the pairs not in the active list (None when not run).
+    accept_disabled : bool
     """
 
     robot: str
@@ -200,10 +292,12 @@ class ValidationResult:
     fits: dict[str, FitValidation]
     mesh_collision_rate: float
     seconds: dict[str, float]
+    switched_off: SwitchedOffPairs | None = None
+    accept_disabled: bool = False
 
     @property
     def passed(self) -> bool:
-        """Every fit passed (no false negative, full enclosure)."""
+        """Every fit passed (no missed collision of either kind, full enclosure)."""
         return all(f.passed for f in self.fits.values())
 
     def to_dict(self) -> dict[str, Any]:
@@ -216,6 +310,8 @@ class ValidationResult:
             "pairs": len(self.pairs),
             "mesh_collision_rate": self.mesh_collision_rate,
             "passed": self.passed,
+            "accept_disabled": self.accept_disabled,
+            "switched_off": self.switched_off.to_dict() if self.switched_off is not None else None,
             "fits": {name: f.to_dict() for name, f in self.fits.items()},
             "time": dict(self.seconds),
         }
@@ -230,6 +326,61 @@ def confusion(mesh: np.ndarray, shapes: np.ndarray) -> np.ndarray:
         (mesh & ~shapes).sum(axis=0), (~mesh & shapes).sum(axis=0),
         (mesh & shapes).sum(axis=0), (~mesh & ~shapes).sum(axis=0),
     ], axis=1).astype(np.int64)
+
+
+def free_rejection_pairs(pairs: list[tuple[str, str]], mesh_hit: np.ndarray, shape_hit: np.ndarray,
+                         top: int = 10) -> tuple[int, int, list[dict[str, Any]]]:
+    """Free rejection and the pairs behind it.
+
+    Parameters
+    ----------
+    pairs : the P active pairs.
+    mesh_hit, shape_hit : (N, P) bool, meshes / shapes colliding per configuration and pair.
+    top : how many pairs to list.
+
+    Returns
+    -------
+    (free, rejected, rows)
+        Configurations free on the meshes, how many of them the shapes call colliding, and for
+        the ``top`` pairs with most such configurations: ``pair``, ``jointly`` (free configurations
+        the pair's shapes reject, with or without others) and ``alone`` (the only pair rejecting).
+    """
+    free = ~mesh_hit.any(axis=1) if mesh_hit.shape[1] else np.ones(len(mesh_hit), dtype=bool)
+    rej = shape_hit[free]
+    rejected = rej.any(axis=1) if rej.shape[1] else np.zeros(len(rej), dtype=bool)
+    jointly = rej.sum(axis=0)
+    alone = rej[rej.sum(axis=1) == 1].sum(axis=0)
+    order = [int(i) for i in np.lexsort((-alone, -jointly)) if jointly[i] > 0][:top]
+    rows = [{"pair": list(pairs[i]), "jointly": int(jointly[i]), "alone": int(alone[i])} for i in order]
+    return int(free.sum()), int(rejected.sum()), rows
+
+
+def switched_off_collisions(robot: Robot, active: list[tuple[str, str]], Q: np.ndarray,
+                            progress: bool = False) -> tuple[SwitchedOffPairs, np.ndarray]:
+    """Coal on the meshes of every pair not in ``active``, at ``Q`` (N, nq).
+
+    Returns
+    -------
+    (SwitchedOffPairs, (N,) bool)
+        The counts, and per configuration whether a non-by-design switched-off pair collides.
+    """
+    from .pairs import all_pairs, direct_adjacent_pairs, rigid_pairs
+
+    on = {frozenset(p) for p in active}
+    off = [p for p in all_pairs(robot) if frozenset(p) not in on]
+    design = {frozenset(p) for p in direct_adjacent_pairs(robot)} | {frozenset(p) for p in rigid_pairs(robot)}
+    by_design = np.array([frozenset(p) in design for p in off], dtype=bool)
+    if off and len(Q):
+        with _bar(len(Q), "coal meshes: switched-off pairs", progress) as bar:
+            hit = MeshOracle(robot, off).collisions(Q, bar.update)
+    else:
+        hit = np.zeros((len(Q), len(off)), dtype=bool)
+    rest = hit[:, ~by_design].any(axis=1) if (~by_design).any() else np.zeros(len(Q), dtype=bool)
+    design_any = hit[:, by_design].any(axis=1) if by_design.any() else np.zeros(len(Q), dtype=bool)
+    result = SwitchedOffPairs(pairs=off, collisions=hit.sum(axis=0).astype(np.int64), by_design=by_design,
+                              rest_configs=int(rest.sum()), by_design_configs=int(design_any.sum()),
+                              samples=len(Q))
+    return result, rest
 
 
 def vertex_enclosure(
@@ -298,6 +449,8 @@ def validate_models(
     progress: bool = False,
     distance_function: DistanceFunction | None = None,
     fit_seconds: Mapping[str, float] | None = None,
+    accept_disabled: bool = False,
+    switched_off: bool = True,
 ) -> ValidationResult:
     """Validate several models of ``robot`` on the same configurations and the same pairs.
 
@@ -314,6 +467,8 @@ def validate_models(
         ``body.pairs`` (with ``cutoff``: ``min(distance, cutoff)``); default the compiled
         :class:`elcaps.checker.Checker` (:func:`checker_distances`).
     fit_seconds : time spent fitting each model, reported in its ``seconds``.
+    accept_disabled : collisions through switched-off pairs do not fail a fit (they are still counted).
+    switched_off : run coal on the meshes of the pairs not in the active list (default True).
 
     Returns
     -------
@@ -353,6 +508,11 @@ def validate_models(
     with _bar(m_mesh, "coal meshes: distances", progress) as bar:
         mesh_d = oracle.mesh_distances(Q[:m_mesh], bar.update)
     seconds["mesh_distances"] = time.perf_counter() - t0
+    off_result, off_rest = None, np.zeros(samples, dtype=bool)
+    if switched_off:
+        t0 = time.perf_counter()
+        off_result, off_rest = switched_off_collisions(robot, list(pairs), Q, progress=progress)
+        seconds["switched_off_collisions"] = time.perf_counter() - t0
 
     fits: dict[str, FitValidation] = {}
     for name in names:
@@ -382,11 +542,16 @@ def validate_models(
         secs = {"checker": t_check, "enclosure": t_enc}
         if name in fit_seconds:
             secs = {"fit": fit_seconds[name], **secs}
+        n_free, n_rejected, rejecting = free_rejection_pairs(list(pairs), mesh_hit, shape_hit)
+        called_free = int(np.count_nonzero(off_rest & ~shape_hit.any(axis=1))) if shape_hit.shape[1] \
+            else int(off_rest.sum())
         fits[name] = FitValidation(
             name=name, pairs=list(pairs), counts=counts, config_counts=config_counts,
             vertices_total=total, vertices_outside=outside, links_outside=links_outside,
             max_vertex_excess=excess, hull_gaps=hull_gaps, distance_violations=violations,
-            mesh_gaps=mesh_gaps, seconds=secs,
+            mesh_gaps=mesh_gaps, seconds=secs, free_configs=n_free, free_rejected=n_rejected,
+            free_rejection_pairs=rejecting, switched_off=off_result, switched_off_called_free=called_free,
+            accept_disabled=bool(accept_disabled),
         )
     seconds["fits"] = float(sum(sum(f.seconds.values()) for f in fits.values()))
     seconds["total"] = time.perf_counter() - t_start + sum(fit_seconds.values())
@@ -394,6 +559,7 @@ def validate_models(
         robot=robot.name, samples=samples, seed=int(seed), distance_samples=m_dist,
         mesh_distance_samples=m_mesh, pairs=list(pairs), fits=fits,
         mesh_collision_rate=float(mesh_hit.mean()) if mesh_hit.size else 0.0, seconds=seconds,
+        switched_off=off_result, accept_disabled=bool(accept_disabled),
     )
 
 
@@ -406,6 +572,7 @@ def validate(
     mesh_distance_samples: int = 0,
     capsule: bool = True,
     progress: bool = False,
+    accept_disabled: bool = False,
 ) -> ValidationResult:
     """Validate a model of ``robot`` (fitted with ``shapes="auto"`` if None) against coal on the meshes.
 
@@ -420,11 +587,14 @@ def validate(
     capsule : also validate the circular-capsule fit (``shapes="capsule"``, as ``"capsule"``)
         on the same configurations and the same pairs.
     progress : tqdm progress bars on stderr.
+    accept_disabled : accept the collisions of switched-off pairs (e.g. the SRDF's choices): they
+        are counted but do not fail the validation.
 
     Returns
     -------
     ValidationResult
-        ``.passed`` is False if any fit has a false negative or a vertex outside its shapes.
+        ``.passed`` is False if any fit has a false negative, a collision through a switched-off
+        pair (by-design pairs aside, unless ``accept_disabled``) or a vertex outside its shapes.
     """
     from .fitting import fit
 
@@ -444,16 +614,19 @@ def validate(
         fit_seconds["capsule"] = time.perf_counter() - t0
     return validate_models(robot, models, samples=samples, seed=seed, distance_samples=distance_samples,
                            mesh_distance_samples=mesh_distance_samples, progress=progress,
-                           fit_seconds=fit_seconds)
+                           fit_seconds=fit_seconds, accept_disabled=accept_disabled)
 
 
 __all__ = [
     "ENCLOSURE_TOL",
     "VERDICT_CUTOFF",
     "FitValidation",
+    "SwitchedOffPairs",
     "ValidationResult",
     "checker_distances",
     "confusion",
+    "free_rejection_pairs",
+    "switched_off_collisions",
     "validate",
     "validate_models",
     "vertex_enclosure",

@@ -1,4 +1,4 @@
-"""``elcaps validate ROBOT``: the fitted shapes against coal on the meshes (exit 1 on a false negative)."""
+"""``elcaps validate ROBOT``: the fitted shapes against coal on the meshes (exit 1 on a missed collision)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,6 @@ from .common import (
     add_json_argument,
     add_robot_argument,
     format_table,
-    load_robot_from_args,
     model_file,
     print_json,
 )
@@ -31,7 +30,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         "validate", help="compare the fitted shapes with coal on the collision meshes",
         description="Draw seeded random configurations and compare the shapes' collisions and distances with "
                     "coal on the robot's collision meshes (and their convex hulls), for the chosen fit and the "
-                    "circular-capsule fit. Exit status 1 if a false negative or an enclosure failure is found.")
+                    "circular-capsule fit. Leads with the free rejection (configurations free on the meshes that "
+                    "the shapes reject). Exit status 1 if a collision is missed (a false negative on an active pair, "
+                    "or a "
+                    "collision on the meshes of a switched-off pair other than a parent–child or rigid one) or an "
+                    "enclosure failure is found.")
     add_robot_argument(p)
     p.add_argument("--model", default=None, metavar="FILE",
                    help="model file to validate (default: fit one, auto)" + SHIPPED_HELP)
@@ -41,6 +44,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="configurations with distances against the meshes' convex hulls (default 500)")
     p.add_argument("--mesh-distance-samples", type=_count, default=0, metavar="K",
                    help="configurations with distances against the meshes themselves (slow; default 0)")
+    p.add_argument("--accept-srdf", action="store_true",
+                   help="follow the SRDF's disabled pairs exactly (also those known to collide on the meshes) and "
+                        "do not fail on collisions of switched-off pairs (they are still counted)")
     p.add_argument("--no-capsule", action="store_true", help="skip the circular-capsule comparison fit")
     p.add_argument("--report", default=None, metavar="DIR",
                    help="write validation.md, validation.json and PNG charts into DIR")
@@ -56,11 +62,13 @@ def run(args: argparse.Namespace) -> int:
 
     if args.samples < 1:
         raise InvalidValueError("--samples", args.samples, "at least 1")
-    robot = load_robot_from_args(args)
+    from ..robot import load_robot
+
+    robot = load_robot(args.robot, package_dirs=args.package_dir, srdf=args.srdf, accept_srdf=args.accept_srdf)
     body = BodyModel.load(model_file(args.model, robot), robot_links=robot.links) if args.model else None
     result = validate(robot, body, samples=args.samples, seed=args.seed, distance_samples=args.distance_samples,
                       mesh_distance_samples=args.mesh_distance_samples, capsule=not args.no_capsule,
-                      progress=not args.no_progress)
+                      progress=not args.no_progress, accept_disabled=args.accept_srdf)
     doc = result.to_dict()
     if args.report:
         from ..report import write_report
@@ -70,24 +78,69 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(doc)
     else:
+        print(f"{result.robot}: {result.samples} configurations (seed {result.seed}), {len(result.pairs)} pairs, "
+              f"hull distances on {result.distance_samples}; meshes collide in "
+              f"{100 * result.mesh_collision_rate:.3f}% of pair samples; {result.seconds['total']:.1f} s")
+        for line in free_rejection_lines(result):
+            print(line)
         rows = []
         for name, f in doc["fits"].items():
             rows.append({
-                "fit": name, "passed": "yes" if f["passed"] else "NO", "FN": f["false_negatives"],
+                "fit": name, "passed": "yes" if f["passed"] else "NO",
+                "free rejection %": _pct(f["free_rejection"]), "FN": f["false_negatives"],
+                "missed (off pairs)": f["missed_switched_off"],
                 "FP": f["false_positives"], "FP rate %": 100 * f["false_positive_rate"], "TP": f["true_positives"],
                 "enclosure %": 100 * f["enclosure"],
                 "gap median mm": 1e3 * f["gap_median"] if f["gap_median"] is not None else "-",
                 "gap p95 mm": 1e3 * f["gap_p95"] if f["gap_p95"] is not None else "-",
                 "config FP rate %": 100 * f["configurations"]["false_positive_rate"],
             })
-        print(f"{result.robot}: {result.samples} configurations (seed {result.seed}), {len(result.pairs)} pairs, "
-              f"hull distances on {result.distance_samples}; meshes collide in "
-              f"{100 * result.mesh_collision_rate:.3f}% of pair samples; {result.seconds['total']:.1f} s")
         print(format_table(rows))
+        for line in switched_off_lines(result):
+            print(line)
         for name, f in result.fits.items():
             if not f.passed:
-                print(f"{name}: FAILED: {f.false_negatives} false negatives, {f.vertices_outside} vertices outside "
+                print(f"{name}: FAILED: {f.false_negatives} false negatives, {f.missed_switched_off} configurations "
+                      f"with a collision through a switched-off pair"
+                      f"{' (accepted)' if f.accept_disabled else ''}, {f.vertices_outside} vertices outside "
                       f"their shapes, {f.distance_violations} distances above the hull distance", file=sys.stderr)
         if args.report:
             print(f"report: {doc['report']['markdown']}")
     return 0 if result.passed else 1
+
+
+def _pct(v) -> str | float:
+    return "-" if v is None or v != v else 100 * v
+
+
+def free_rejection_lines(result) -> list[str]:
+    """Free rejection of every fit, with the pairs responsible (text lines)."""
+    out = []
+    for name, f in result.fits.items():
+        if not f.free_configs:
+            out.append(f"free rejection, {name}: no configuration is free on the meshes")
+            continue
+        pairs = ", ".join(f"{r['pair'][0]}–{r['pair'][1]} {r['jointly']} ({r['alone']} alone)"
+                          for r in f.free_rejection_pairs[:5])
+        out.append(f"free rejection, {name}: {f.free_rejected} of {f.free_configs} configurations free on the "
+                   f"meshes are called colliding ({100 * f.free_rejection:.1f} %)" + (f"; by {pairs}" if pairs else ""))
+    return out
+
+
+def switched_off_lines(result) -> list[str]:
+    """The switched-off pairs' collisions on the meshes (text lines)."""
+    off = result.switched_off
+    if off is None:
+        return []
+    missed, design = off.rows(False), off.rows(True)
+    out = [f"switched-off pairs: {len(off.pairs)} (not checked); on the meshes, a non-adjacent, non-rigid one "
+           f"collides in {off.rest_configs} of {off.samples} configurations"
+           + (" (accepted: --accept-srdf)" if result.accept_disabled and off.rest_configs else "")]
+    for r in missed[:8]:
+        out.append(f"  MISSED {r['pair'][0]} – {r['pair'][1]}: {r['collisions']} ({100 * r['rate']:.2f} %)")
+    if len(missed) > 8:
+        out.append(f"  … {len(missed) - 8} more")
+    every = sum(r["every_sample"] for r in design)
+    out.append(f"parent–child / rigid pairs in contact (by design, not a failure): {len(design)} collide "
+               f"({every} in every configuration)")
+    return out

@@ -41,7 +41,7 @@ def main(robot_name: str = "talos", n: int = 10_000, n_slow: int = 1000) -> None
     import numba
 
     from elcaps import Checker, fit, load_robot
-    from elcaps.exact import ExactTier
+    from elcaps.check.exact import ExactTier
 
     robot = load_robot(robot_name)
     t0 = time.perf_counter()

@@ -31,11 +31,11 @@ import numpy as np
 import trimesh
 from scipy.spatial import ConvexHull
 
-from elcaps.bench import coal_pair_distances
 from elcaps.errors import ElcapsError
 from elcaps.fitting import enclose, fit
-from elcaps.robot import load_robot
-from elcaps.shapes import Capsule, Shape
+from elcaps.geometry.shapes import Capsule, Shape
+from elcaps.robot.model import load_robot
+from elcaps.tools.bench import coal_pair_distances
 
 ROBOTS = ("talos", "g1", "panda", "ur5", "paper-humanoid")
 

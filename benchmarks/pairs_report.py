@@ -24,13 +24,13 @@ import time
 import numpy as np
 
 from elcaps.cli.common import format_table
-from elcaps.pairs import all_pairs, compare_with_srdf, default_pairs, generate_pairs, mesh_collisions
-from elcaps.robot import load_robot
+from elcaps.collision_matrix import all_pairs, compare_with_srdf, default_pairs, generate_pairs, mesh_collisions
+from elcaps.robot.model import load_robot
 
 
 def _shapes_available() -> bool:
     try:
-        from elcaps.checker import Checker  # noqa: F401
+        from elcaps.check.checker import Checker  # noqa: F401
         from elcaps.fitting import fit  # noqa: F401
     except ImportError:
         return False
@@ -111,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     oracles = ["meshes", "shapes"] if args.oracle == "both" else [args.oracle]
     if "shapes" in oracles and not _shapes_available():
-        print("(shapes oracle unavailable: elcaps.checker / elcaps.fitting not importable)", file=sys.stderr)
+        print("(shapes oracle unavailable: elcaps.check.checker / elcaps.fitting not importable)", file=sys.stderr)
         oracles = [o for o in oracles if o != "shapes"]
     print(f"# generated matrix vs shipped SRDF ({args.samples} samples, seed {args.seed})")
     rows = (srdf_rows("talos", args.samples, args.seed, oracles, [None, "half_sitting"])

@@ -26,11 +26,11 @@ import numpy as np
 from numba import njit
 from scipy.spatial.transform import Rotation
 
-from elcaps.narrowphase.epa import epa
-from elcaps.narrowphase.gjk import gjk
-from elcaps.narrowphase.kernels import overlap, paper_collide, signed_distance_value
-from elcaps.narrowphase.reference import exact_segment_distance
-from elcaps.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere
+from elcaps.geometry.narrowphase.epa import epa
+from elcaps.geometry.narrowphase.gjk import gjk
+from elcaps.geometry.narrowphase.kernels import overlap, paper_collide, signed_distance_value
+from elcaps.geometry.narrowphase.reference import exact_segment_distance
+from elcaps.geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere
 
 
 @njit(cache=True)
@@ -124,7 +124,7 @@ def _time(fn, *args, repeat=5) -> float:
 def _coal_report(rng: np.random.Generator, n: int) -> None:
     import coal
 
-    from elcaps.narrowphase import distance
+    from elcaps.geometry.narrowphase import distance
 
     req = coal.DistanceRequest()
     req.enable_signed_distance = True

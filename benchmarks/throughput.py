@@ -5,7 +5,7 @@ Usage::
     python benchmarks/throughput.py [ROBOT] [elcaps bench options]   # default ROBOT: talos
     python benchmarks/throughput.py --memory N [ROBOT]                 # peak memory of big batches
 
-The first form is ``elcaps bench ROBOT`` (both run :func:`elcaps.bench.run_benchmark`): µs per
+The first form is ``elcaps bench ROBOT`` (both run :func:`elcaps.tools.bench.run_benchmark`): µs per
 configuration of
 
 (a) coal on the original meshes through Pinocchio (computeCollisions; computeDistances on a few),
@@ -33,9 +33,9 @@ def _peak_mb() -> float:
 
 
 def memory(robot_name: str, n: int) -> None:
-    from elcaps.checker import Checker
+    from elcaps.check.checker import Checker
     from elcaps.fitting import fit
-    from elcaps.robot import load_robot
+    from elcaps.robot.model import load_robot
 
     robot = load_robot(robot_name)
     checker = Checker(robot, fit(robot, shapes="capsule", max_overshoot=None, max_shapes=1))

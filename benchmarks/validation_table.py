@@ -28,8 +28,8 @@ BY_PATH = (
 
 
 def _load(name: str):
-    from elcaps.robot import load_robot
-    from elcaps.robot_files import example_robot_data_robots
+    from elcaps.robot.files import example_robot_data_robots
+    from elcaps.robot.model import load_robot
 
     if name in ROBOTS:
         return load_robot(name)
@@ -55,7 +55,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
 
     from elcaps.cli.common import to_jsonable
-    from elcaps.validate import validate
+    from elcaps.validation.validate import validate
 
     header = ("| robot | pairs | fit | false negatives | enclosure | false positives | FP rate | "
               "FP rate auto / capsule | gap median (mm) | gap p95 (mm) | time (s) |")

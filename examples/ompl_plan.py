@@ -5,7 +5,7 @@ both arms from the SRDF's ``half_sitting`` to random elcaps-free postures of tho
 rest fixed at ``half_sitting``).
 
 elcaps planner: a ``StateValidityChecker`` calling ``Checker.in_collision(q)`` and a
-``MotionValidator`` calling :func:`elcaps.motion.motion_free` (``max_step`` metres per check).
+``MotionValidator`` calling :func:`elcaps.check.motion.motion_free` (``max_step`` metres per check).
 coal planner: the same two classes on ``pin.computeCollisions`` over the robot's collision meshes,
 with the same active pairs and the same interpolated configurations in the same coarse-to-fine order.
 Every elcaps solution path is then re-checked densely on the meshes with coal.
@@ -28,9 +28,9 @@ import ompl.util as ou
 import pinocchio as pin
 
 import elcaps
-from elcaps import motion
-from elcaps.exact.tier import ExactTier
-from elcaps.robot_files import shipped_robots_dir
+from elcaps.check import motion
+from elcaps.check.exact.tier import ExactTier
+from elcaps.robot.files import shipped_robots_dir
 
 
 class Problem:

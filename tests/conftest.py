@@ -12,7 +12,7 @@ DATA = Path(__file__).parent / "data"
 
 @functools.cache
 def _load(name: str):
-    from elcaps.robot import load_robot
+    from elcaps.robot.model import load_robot
 
     return load_robot(name)
 

@@ -10,7 +10,7 @@ import pytest
 
 from elcaps.body import FORMAT, BodyModel, LinkShape
 from elcaps.errors import ModelFormatError, RobotFileNotFoundError, UnknownLinkError
-from elcaps.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere
+from elcaps.geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere
 
 ROT = np.array([[0.36, 0.48, -0.8], [-0.8, 0.6, 0.0], [0.48, 0.64, 0.6]])
 

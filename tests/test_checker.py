@@ -12,11 +12,11 @@ import pinocchio as pin
 import pytest
 
 from elcaps.body import BodyModel, LinkShape
-from elcaps.checker import Checker
+from elcaps.check.checker import Checker
+from elcaps.collision_matrix import default_pairs
 from elcaps.errors import InvalidValueError, UnknownLinkError, UnsupportedJointError
-from elcaps.narrowphase.kernels import signed_distance
-from elcaps.pairs import default_pairs
-from elcaps.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere, frame_from_axis
+from elcaps.geometry.narrowphase.kernels import signed_distance
+from elcaps.geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere, frame_from_axis
 
 KINDS = ("sphere", "capsule", "ellipsoid", "elliptical_capsule")
 
@@ -195,7 +195,7 @@ def test_in_collision_on_the_shipped_model(talos):
     """The shipped refined Talos model (several elliptical capsules per link, no round pairs): the
     early tests on the most often colliding pairs, with only their joints posed, and the full scan
     give ``(distances < 0).any(axis=1)``; so does a pair set where nothing collides."""
-    from elcaps.robot_files import shipped_model_path
+    from elcaps.robot.files import shipped_model_path
     body = BodyModel.load(shipped_model_path("talos"))
     checker = Checker(talos, body)
     q = talos.random_configurations(300, seed=21)

@@ -133,12 +133,12 @@ def test_pairs_srdf_out_is_a_directory(capsys, in_tmp):
 
 def test_an_os_error_at_the_write_is_one_line(capsys, in_tmp, monkeypatch):
     """A disk that fills up between the check and the write: one line naming the file, exit 2."""
-    import elcaps.render
+    import elcaps.tools.render
 
     def full(robot, body, q, path, **kwargs):
         raise OSError(28, "No space left on device", str(path))
 
-    monkeypatch.setattr(elcaps.render, "render", full)
+    monkeypatch.setattr(elcaps.tools.render, "render", full)
     status, _, err = run(["render", "panda", "--model", "shipped", "-o", str(in_tmp / "p.png")], capsys)
     assert status == 2
     one_line_error(err, "p.png", "No space left on device")
@@ -216,7 +216,7 @@ def test_argparse_errors_are_one_line_that_points_at_the_help(capsys):
 # -- check says which pairs it checks -----------------------------------------------------------------
 def test_check_states_its_pairs_and_their_source(capsys, in_tmp):
     """The model's pairs by default; with --srdf, the SRDF's matrix, the number ``pairs`` prints."""
-    from elcaps.robot_files import shipped_model_path
+    from elcaps.robot.files import shipped_model_path
 
     status, out, err = run(["check", "panda", "--model", "shipped", "--random", "2", "--json"], capsys)
     assert status == 0, err

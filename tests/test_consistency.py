@@ -21,11 +21,11 @@ from hypothesis import strategies as st
 
 import elcaps
 from elcaps.body import BodyModel, LinkShape
-from elcaps.checker import Checker
+from elcaps.check.checker import Checker
 from elcaps.errors import InvalidValueError
-from elcaps.narrowphase.kernels import general_value
-from elcaps.robot import load_robot
-from elcaps.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere
+from elcaps.geometry.narrowphase.kernels import general_value
+from elcaps.geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere
+from elcaps.robot.model import load_robot
 
 ROBOTS = Path(__file__).resolve().parents[1] / "robots" / "models"
 SOLO12 = next((Path(p) / "cmeel.prefix/share/example-robot-data/robots/solo_description/robots/solo12.urdf"

@@ -8,10 +8,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from elcaps.check.exact import ExactTier, coal_hulls
+from elcaps.collision_matrix import default_pairs
 from elcaps.errors import ElcapsError
-from elcaps.exact import ExactTier, coal_hulls
-from elcaps.mesh_oracle import MeshOracle
-from elcaps.pairs import default_pairs
+from elcaps.robot.mesh_oracle import MeshOracle
 
 ROBOTS = {"panda": 500, "talos": 300}  # default-suite configuration counts
 

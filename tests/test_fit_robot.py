@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
 
-from elcaps.bench import coal_pair_distances
 from elcaps.body import BodyModel
 from elcaps.errors import InvalidValueError, UnknownLinkError
 from elcaps.fitting import fit
 from elcaps.fitting.fit import _fallback_pairs, default_pairs
-from elcaps.robot import load_robot
-from elcaps.shapes import Shape
+from elcaps.geometry.shapes import Shape
+from elcaps.robot.model import load_robot
+from elcaps.tools.bench import coal_pair_distances
 
 
 @pytest.fixture(scope="module")
@@ -146,7 +146,7 @@ def test_bad_arguments(ur5, kwargs, error):
 
 
 def test_fallback_pairs_rules(talos):
-    """Without ``elcaps.pairs``: all pairs minus the SRDF's disabled ones minus parent/child."""
+    """Without ``elcaps.collision_matrix``: all pairs minus the SRDF's disabled ones minus parent/child."""
     import xml.etree.ElementTree as ET
 
     pairs = _fallback_pairs(talos)
@@ -171,7 +171,7 @@ def test_fallback_pairs_rules(talos):
 def hull_false_positives(robot, body, Q) -> int:
     """(configuration, pair) samples where the shapes collide (the checker) but the links'
     convex hulls are apart (coal): the judge is independent of the fitter."""
-    from elcaps.checker import Checker
+    from elcaps.check.checker import Checker
 
     hit = Checker(robot, body).distances(Q) <= 0
     hulls = {}

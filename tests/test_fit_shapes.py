@@ -14,7 +14,7 @@ from elcaps.errors import InvalidValueError
 from elcaps.fitting import enclose, fit_kinds, fit_shape, overshoot
 from elcaps.fitting.multi import clip, fit_link_shapes
 from elcaps.fitting.verify import plane_violation, support_many
-from elcaps.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere, shape_from_dict
+from elcaps.geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere, shape_from_dict
 
 KINDS = ("sphere", "capsule", "ellipsoid", "elliptical_capsule")
 

@@ -18,8 +18,8 @@ import pytest
 
 from elcaps.body import BodyModel
 from elcaps.errors import ElcapsError
-from elcaps.robot import load_robot
-from elcaps.robot_files import example_robot_data_robots, shipped_model_path
+from elcaps.robot.files import example_robot_data_robots, shipped_model_path
+from elcaps.robot.model import load_robot
 
 URDFS = {
     "panda": "panda_description/urdf/panda.urdf",

@@ -21,9 +21,9 @@ from elcaps.errors import (
     ModelMismatchError,
     NoCollisionGeometryError,
 )
-from elcaps.robot import UNIT_NORM_TOLERANCE, load_robot
-from elcaps.robot_files import example_robot_data_robots, shipped_model_path
-from elcaps.shapes import EllipticalCapsule
+from elcaps.geometry.shapes import EllipticalCapsule
+from elcaps.robot.files import example_robot_data_robots, shipped_model_path
+from elcaps.robot.model import UNIT_NORM_TOLERANCE, load_robot
 
 
 def _frames(robot, q):

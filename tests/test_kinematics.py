@@ -7,7 +7,7 @@ import pinocchio as pin
 import pytest
 
 from elcaps.errors import UnsupportedJointError
-from elcaps.kinematics import JOINT_CODES, compile_kinematics
+from elcaps.robot.kinematics import JOINT_CODES, compile_kinematics
 
 ROBOTS = ["talos", "g1", "panda", "ur5", "kin_joints"]
 

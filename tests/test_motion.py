@@ -10,9 +10,9 @@ import pinocchio as pin
 import pytest
 
 import elcaps
-from elcaps import motion
+from elcaps.check import motion
 from elcaps.errors import InvalidValueError
-from elcaps.robot_files import shipped_robots_dir
+from elcaps.robot.files import shipped_robots_dir
 
 
 @functools.cache

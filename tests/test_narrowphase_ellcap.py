@@ -12,8 +12,8 @@ import coal
 import numpy as np
 import pytest
 
-from elcaps.narrowphase import distance
-from elcaps.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere
+from elcaps.geometry.narrowphase import distance
+from elcaps.geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere
 from test_narrowphase_support import coal_convex, coal_distance, coal_object, ellcap_bracket, random_rotation
 
 _IDENTITY = coal.Transform3s()

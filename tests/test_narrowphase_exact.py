@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from elcaps.errors import InvalidValueError
-from elcaps.narrowphase import Contact, distance
-from elcaps.narrowphase.ellipse import closest_point_ellipse, closest_point_ellipsoid
-from elcaps.narrowphase.kernels import overlap, signed_distance, signed_distance_value
-from elcaps.narrowphase.reference import exact_segment_distance
-from elcaps.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere
+from elcaps.geometry.narrowphase import Contact, distance
+from elcaps.geometry.narrowphase.ellipse import closest_point_ellipse, closest_point_ellipsoid
+from elcaps.geometry.narrowphase.kernels import overlap, signed_distance, signed_distance_value
+from elcaps.geometry.narrowphase.reference import exact_segment_distance
+from elcaps.geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere
 from test_narrowphase_support import (
     KINDS,
     capsule_ends,

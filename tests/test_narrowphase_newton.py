@@ -10,9 +10,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from elcaps.narrowphase.kernels import _gjk_epa, overlap_fast, signed_distance
-from elcaps.narrowphase.newton import NEWTON_TOL, axis_start, newton_distance, newton_flat_caps, separation_bound
-from elcaps.shapes import EllipticalCapsule
+from elcaps.geometry.narrowphase.kernels import _gjk_epa, overlap_fast, signed_distance
+from elcaps.geometry.narrowphase.newton import (
+    NEWTON_TOL,
+    axis_start,
+    newton_distance,
+    newton_flat_caps,
+    separation_bound,
+)
+from elcaps.geometry.shapes import EllipticalCapsule
 from test_narrowphase_support import random_rotation, random_shape
 
 KINDS = ("sphere", "capsule", "ellipsoid", "elliptical_capsule")

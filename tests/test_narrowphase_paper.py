@@ -7,9 +7,9 @@ import itertools
 import numpy as np
 import pytest
 
-from elcaps.narrowphase import PaperContact, distance
-from elcaps.narrowphase.kernels import paper_collide
-from elcaps.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere
+from elcaps.geometry.narrowphase import PaperContact, distance
+from elcaps.geometry.narrowphase.kernels import paper_collide
+from elcaps.geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere
 from test_narrowphase_support import KINDS, random_shape
 
 EX, EY, EZ = np.eye(3)

@@ -6,7 +6,7 @@ import coal
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from elcaps.shapes import Capsule, Ellipsoid, EllipticalCapsule, Shape, Sphere
+from elcaps.geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Shape, Sphere
 
 KINDS = ("sphere", "capsule", "ellipsoid", "elliptical_capsule")
 

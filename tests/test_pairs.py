@@ -10,13 +10,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from elcaps.errors import (
-    InvalidValueError,
-    MalformedSRDFError,
-    RobotFileNotFoundError,
-    UnknownLinkError,
-)
-from elcaps.pairs import (
+from elcaps.collision_matrix import (
     REASONS,
     SRDFNameWarning,
     adjacent_pairs,
@@ -29,8 +23,14 @@ from elcaps.pairs import (
     ordered_pair,
     rigid_pairs,
 )
-from elcaps.robot import load_robot
-from elcaps.srdf import read_disabled_pairs, write_srdf
+from elcaps.errors import (
+    InvalidValueError,
+    MalformedSRDFError,
+    RobotFileNotFoundError,
+    UnknownLinkError,
+)
+from elcaps.robot.model import load_robot
+from elcaps.robot.srdf import read_disabled_pairs, write_srdf
 
 # Hand counts, from the geometry written in each fixture's header comment, under elcaps' rules (a
 # pair is off only if it never collides or collides in every sample; MoveIt's counts in MOVEIT below).
@@ -142,9 +142,9 @@ def test_default_pairs_with_fixture_srdf(data_dir, fixture_robot, tmp_path):
     assert set(default_pairs(with_srdf)) == pinocchio_link_pairs(with_srdf, srdf) - set(adjacent_pairs(robot))
 
 
-@pytest.mark.skipif(importlib.util.find_spec("elcaps.paper_humanoid") is None, reason="paper humanoid not built")
+@pytest.mark.skipif(importlib.util.find_spec("elcaps.paper.humanoid") is None, reason="paper humanoid not built")
 def test_default_pairs_of_paper_humanoid_are_table_one(load_cached):
-    from elcaps import paper_humanoid
+    from elcaps.paper import humanoid as paper_humanoid
 
     if not hasattr(paper_humanoid, "table_one_pairs"):
         pytest.skip("table_one_pairs not written yet")
@@ -386,7 +386,7 @@ def test_cli_text_and_bad_input(data_dir, capsys):
 # -- the fitted-shapes oracle -------------------------------------------------------------------
 def _have_shapes() -> bool:
     try:
-        from elcaps.checker import Checker  # noqa: F401
+        from elcaps.check.checker import Checker  # noqa: F401
         from elcaps.fitting import fit  # noqa: F401
     except ImportError:
         return False

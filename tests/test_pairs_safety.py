@@ -14,8 +14,7 @@ import warnings
 import numpy as np
 import pytest
 
-from elcaps.errors import ElcapsError, MalformedSRDFError
-from elcaps.pairs import (
+from elcaps.collision_matrix import (
     SRDFNameWarning,
     UnsafeSRDFWarning,
     all_pairs,
@@ -28,8 +27,9 @@ from elcaps.pairs import (
     srdf_disabled_pairs,
     upper_bound,
 )
-from elcaps.robot import load_robot
-from elcaps.srdf import read_disabled_pairs, read_group_state_joints
+from elcaps.errors import ElcapsError, MalformedSRDFError
+from elcaps.robot.model import load_robot
+from elcaps.robot.srdf import read_disabled_pairs, read_group_state_joints
 
 GEN_SAMPLES = 2000
 PANDA_KEPT = [("panda_link5", "panda_hand"), ("panda_link5", "panda_link7"), ("panda_link5", "panda_rightfinger")]
@@ -72,8 +72,8 @@ def test_panda_keeps_the_pairs_the_default_pose_hides(load_cached, matrices):
 def test_panda_workflow_calls_no_mesh_collision_free(load_cached, matrices, tmp_path):
     """pairs -> SRDF -> robot with that SRDF -> Checker: every mesh collision outside the SRDF's pairs is seen."""
     from elcaps.body import BodyModel
-    from elcaps.checker import Checker
-    from elcaps.robot_files import shipped_model_path
+    from elcaps.check.checker import Checker
+    from elcaps.robot.files import shipped_model_path
 
     robot = load_cached("panda")
     srdf = matrices("panda").write_srdf(str(tmp_path / "panda.srdf"))

@@ -10,7 +10,8 @@ import pytest
 
 from elcaps.body import BodyModel
 from elcaps.errors import InvalidValueError
-from elcaps.paper_humanoid import (
+from elcaps.geometry.shapes import Capsule, EllipticalCapsule
+from elcaps.paper.humanoid import (
     DIMENSIONS,
     TORSOS,
     arm_joint_names,
@@ -22,8 +23,7 @@ from elcaps.paper_humanoid import (
     table_one_pairs,
     urdf_text,
 )
-from elcaps.robot_files import shipped_robots_dir
-from elcaps.shapes import Capsule, EllipticalCapsule
+from elcaps.robot.files import shipped_robots_dir
 
 LINKS = {"body", "shoulder_girdle", "neck", "head", "right_upper_arm", "right_lower_arm", "left_upper_arm",
          "left_lower_arm", "right_thigh", "right_lower_leg", "left_thigh", "left_lower_leg"}

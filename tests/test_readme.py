@@ -6,7 +6,7 @@ import re
 from pathlib import Path
 
 from elcaps.cli.main import COMMAND_MODULES, build_parser
-from elcaps.robot_files import KNOWN_ROBOTS
+from elcaps.robot.files import KNOWN_ROBOTS
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
@@ -42,7 +42,7 @@ def test_every_known_robot_is_in_the_readme():
 def test_shipped_models_load_for_their_robots(load_cached):
     from elcaps.body import BodyModel
     from elcaps.cli.main import main
-    from elcaps.robot_files import SHIPPED_MODELS, shipped_model_path
+    from elcaps.robot.files import SHIPPED_MODELS, shipped_model_path
 
     for name in SHIPPED_MODELS:
         body = BodyModel.load(shipped_model_path(name), load_cached(name).links)

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from elcaps.body import BodyModel, LinkShape
-from elcaps.render import render, surface_grid
-from elcaps.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere
+from elcaps.geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere
+from elcaps.tools.render import render, surface_grid
 
 ROT = np.array([[0.36, 0.48, -0.8], [-0.8, 0.6, 0.0], [0.48, 0.64, 0.6]])
 SHAPES = [Sphere([0.1, 0, 0], 0.05), Capsule([0, 0, 0], [0.1, 0.2, 0.0], 0.03),

@@ -18,8 +18,8 @@ from elcaps.errors import (
     RobotFileNotFoundError,
     UnknownRobotError,
 )
-from elcaps.robot import load_robot
-from elcaps.robot_files import KNOWN_ROBOTS
+from elcaps.robot.files import KNOWN_ROBOTS
+from elcaps.robot.model import load_robot
 
 
 @pytest.mark.parametrize("name", ["talos", "panda", "fixture"])
@@ -190,7 +190,7 @@ def test_cli_bad_input_is_one_line_and_exit_2(capsys):
 
 
 def test_shape_packed_round_trip():
-    from elcaps.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere, shape_from_dict, shape_from_packed
+    from elcaps.geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere, shape_from_dict, shape_from_packed
 
     rot = pin.rpy.rpyToMatrix(0.1, 0.2, 0.3)
     shapes = [Sphere([1, 2, 3], 0.1), Capsule([0, 0, 0], [0.1, 0.2, 0.3], 0.05),

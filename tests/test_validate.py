@@ -16,10 +16,10 @@ import pinocchio as pin
 import pytest
 
 from elcaps.body import BodyModel, LinkShape
-from elcaps.mesh_oracle import MeshOracle
-from elcaps.pairs import default_pairs
-from elcaps.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere
-from elcaps.validate import confusion, validate_models, vertex_enclosure
+from elcaps.collision_matrix import default_pairs
+from elcaps.geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere
+from elcaps.robot.mesh_oracle import MeshOracle
+from elcaps.validation.validate import confusion, validate_models, vertex_enclosure
 
 
 # -- stand-in: one bounding sphere per link, numpy distances ---------------------------------------
@@ -215,7 +215,7 @@ def test_result_json_keys(sphere_result):
 
 
 def test_report_files_written_atomically(sphere_result, tmp_path):
-    from elcaps.report import write_report
+    from elcaps.validation.report import write_report
 
     paths = write_report(sphere_result, tmp_path / "rep")
     names = sorted(p.name for p in (tmp_path / "rep").iterdir())
@@ -241,7 +241,7 @@ def test_bad_arguments(panda):
 # -- the real pipeline: fitter + compiled checker, through the CLI ---------------------------------
 def _has_pipeline() -> bool:
     try:
-        import elcaps.checker  # noqa: F401
+        import elcaps.check.checker  # noqa: F401
         from elcaps.fitting import fit  # noqa: F401
     except ImportError:
         return False
@@ -253,7 +253,7 @@ pipeline = pytest.mark.skipif(not _has_pipeline(), reason="fitter / checker not 
 
 def _has_checker() -> bool:
     try:
-        import elcaps.checker  # noqa: F401
+        import elcaps.check.checker  # noqa: F401
     except ImportError:
         return False
     return True
@@ -261,7 +261,7 @@ def _has_checker() -> bool:
 
 @pytest.mark.skipif(not _has_checker(), reason="checker not available")
 def test_checker_distances_match_stand_in(panda):
-    from elcaps.validate import checker_distances
+    from elcaps.validation.validate import checker_distances
 
     body = sphere_model(panda)
     Q = panda.random_configurations(30, seed=2)
@@ -283,7 +283,7 @@ def _scaled(shape, s: float):
 def test_cli_fitted_model_passes_and_shrunken_fails(robot, tmp_path, capsys):
     from elcaps.cli.main import main
     from elcaps.fitting import fit
-    from elcaps.robot import load_robot
+    from elcaps.robot.model import load_robot
 
     r = load_robot(robot)
     body = fit(r)
@@ -333,8 +333,8 @@ def test_cli_bad_input_exit_2(tmp_path, capsys):
 @pipeline
 @pytest.mark.slow
 def test_paper_humanoid_auto_fit_has_no_false_negative_and_fewer_false_positives():
-    from elcaps.robot import load_robot
-    from elcaps.validate import validate
+    from elcaps.robot.model import load_robot
+    from elcaps.validation.validate import validate
 
     result = validate(load_robot("paper-humanoid"), samples=1000, seed=4, distance_samples=50)
     auto, capsule = result.fits["auto"], result.fits["capsule"]

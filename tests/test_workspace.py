@@ -13,9 +13,9 @@ import pinocchio as pin
 import pytest
 
 from elcaps.errors import ElcapsError, InvalidValueError
-from elcaps.paper_humanoid import arm_joint_names, arm_pairs, circular_body, elliptical_body
-from elcaps.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere
-from elcaps.workspace import (
+from elcaps.geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere
+from elcaps.paper.humanoid import arm_joint_names, arm_pairs, circular_body, elliptical_body
+from elcaps.paper.workspace import (
     GRID,
     arm_workspace,
     circular_variant,
@@ -126,7 +126,7 @@ def test_grid_sizes_match_table_three(humanoid):
 def test_forearm_through_torso_removed_arm_sideways_kept(humanoid, torso):
     """Upper arm out at 30°, elbow at 90° and rotated inwards: the forearm crosses the torso.
     The arm straight out sideways (abduction 90°) is free."""
-    from elcaps.checker import Checker
+    from elcaps.check.checker import Checker
 
     body = (elliptical_body() if torso == "elliptical" else circular_body()).with_pairs(arm_pairs("right"))
     checker = Checker(humanoid, body)

@@ -1,7 +1,8 @@
 """elcaps: robot self-collision checking with elliptical and circular capsules fitted to URDF meshes."""
 
 from .body import BodyModel, LinkShape
-from .checker import Checker
+from .check.checker import Checker
+from .collision_matrix import PairMatrix, default_pairs, generate_pairs
 from .errors import (
     ElcapsError,
     InvalidValueError,
@@ -14,14 +15,13 @@ from .errors import (
     UnsupportedJointError,
 )
 from .fitting import fit
-from .narrowphase import Contact, PaperContact, distance
-from .pairs import PairMatrix, default_pairs, generate_pairs
-from .robot import Robot, load_robot
-from .robot_files import KNOWN_ROBOTS
-from .shapes import Capsule, Ellipsoid, EllipticalCapsule, Shape, Sphere, shape_from_dict
-from .srdf import read_disabled_pairs, write_srdf
-from .validate import ValidationResult, validate
-from .workspace import WorkspaceResult, arm_workspace, paper_workspace
+from .geometry.narrowphase import Contact, PaperContact, distance
+from .geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Shape, Sphere, shape_from_dict
+from .paper.workspace import WorkspaceResult, arm_workspace, paper_workspace
+from .robot.files import KNOWN_ROBOTS
+from .robot.model import Robot, load_robot
+from .robot.srdf import read_disabled_pairs, write_srdf
+from .validation.validate import ValidationResult, validate
 
 __version__ = "0.1.0"
 

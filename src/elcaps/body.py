@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .atomic import atomic_write_text
+from ._io import atomic_write_text
 from .errors import (
     ElcapsError,
     ElcapsWarning,
@@ -20,7 +20,7 @@ from .errors import (
     RobotFileNotFoundError,
     UnknownLinkError,
 )
-from .shapes import Shape, shape_from_dict
+from .geometry.shapes import Shape, shape_from_dict
 
 FORMAT = "elcaps.model/1"
 IDENTITY_TOLERANCE = 1e-6
@@ -55,7 +55,7 @@ class BodyModel:
         Unknown top-level keys, kept on save.
     urdf_identity : dict | None
         What the model records of the URDF's collision geometry
-        (:meth:`elcaps.robot.Robot.geometry_identity`: file name, and per link the vertex count and
+        (:meth:`elcaps.robot.model.Robot.geometry_identity`: file name, and per link the vertex count and
         bounds), checked by :meth:`check_robot`. None in files written before it existed (still
         ``elcaps.model/1``: they load, and the check is skipped with an :class:`ElcapsWarning`).
     """
@@ -156,7 +156,7 @@ class BodyModel:
         """Read an ``elcaps.model/1`` document; every malformed part raises :class:`ModelFormatError`.
 
         Each shape field must be a JSON number (not a string, a boolean or null), finite, within
-        the shapes' limits (see :mod:`elcaps.shapes`: sizes > 0 except lengths ≥ 0, rotations
+        the shapes' limits (see :mod:`elcaps.geometry.shapes`: sizes > 0 except lengths ≥ 0, rotations
         orthonormal within 1e-6); pairs are two different links that carry shapes, each pair
         once.
         """

@@ -43,8 +43,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..bench import run_benchmark
     from ..body import BodyModel
+    from ..tools.bench import run_benchmark
 
     robot = load_robot_from_args(args)
 

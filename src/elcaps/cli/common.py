@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from ..atomic import OutputPathError, probe_writable_folder
+from .._io import OutputPathError, probe_writable_folder
 
 __all__ = [
     "OutputPathError", "check_output_dir", "check_output_file", "finite_float", "non_negative_float",
@@ -113,7 +113,7 @@ def parse_configuration(text: str, robot, flag: str = "--q") -> np.ndarray:
 def check_output_file(path: str, flag: str) -> Path:
     """Check, before any work starts, that ``path`` can be written as a file; return it as a Path.
 
-    Raises :class:`~elcaps.atomic.OutputPathError` (an :class:`~elcaps.errors.ElcapsError`) naming
+    Raises :class:`~elcaps._io.OutputPathError` (an :class:`~elcaps.errors.ElcapsError`) naming
     ``flag`` (the option as typed, e.g. ``"--output"``) when ``path`` is empty, is an existing
     directory or other non-regular file (a device, a FIFO), when its folder does not exist or is not
     a folder, or when no file can be created in the folder (permissions, read-only mount).
@@ -141,7 +141,7 @@ def check_output_dir(path: str, flag: str) -> Path:
 
     The folder may not exist yet (it is created at the write, with its missing parents); then its
     nearest existing ancestor must be a writable folder. Raises
-    :class:`~elcaps.atomic.OutputPathError` naming ``flag`` when ``path`` is empty, is an existing
+    :class:`~elcaps._io.OutputPathError` naming ``flag`` when ``path`` is empty, is an existing
     file, or when nothing can be created where it points (permissions, read-only mount, a file in
     the way). Nothing is left on disk.
     """
@@ -180,7 +180,7 @@ SHIPPED_HELP = "; 'shipped': the model elcaps ships for talos, g1, panda, ur5"
 def model_file(value: str, robot) -> str:
     """A ``--model`` value as a path: ``shipped`` names the model elcaps ships for a known robot."""
     if value == "shipped":
-        from ..robot_files import shipped_model_path
+        from ..robot.files import shipped_model_path
 
         return str(shipped_model_path(robot.name))
     return value
@@ -191,7 +191,7 @@ def add_json_argument(parser: argparse.ArgumentParser) -> None:
 
 
 def load_robot_from_args(args: argparse.Namespace):
-    from ..robot import load_robot
+    from ..robot.model import load_robot
 
     return load_robot(args.robot, package_dirs=args.package_dir, srdf=args.srdf)
 

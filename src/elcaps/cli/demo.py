@@ -40,10 +40,10 @@ def _posture(robot) -> tuple[str, np.ndarray]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..checker import Checker
+    from ..check.checker import Checker
     from ..fitting import fit
-    from ..robot import load_robot
-    from ..validate import validate_models
+    from ..robot.model import load_robot
+    from ..validation.validate import validate_models
 
     out_dir = check_output_dir(args.out, "--out")  # before the fit, not at the first write
     out: dict[str, Any] = {}
@@ -113,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
     out["validation_passed"] = result.passed
 
     if not args.no_picture:
-        from ..render import render
+        from ..tools.render import render
 
         picture = render(robot, body, q_post, out_dir / f"{robot.name}.png",
                          title=f"{robot.name} ({name}): fitted shapes over collision meshes")

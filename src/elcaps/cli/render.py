@@ -45,7 +45,7 @@ def configuration_from_args(robot, config: str | None, q: str | None) -> np.ndar
 def run(args: argparse.Namespace) -> int:
     from ..body import BodyModel
     from ..fitting import fit
-    from ..render import render
+    from ..tools.render import render
 
     if not args.output.lower().endswith(".png"):
         raise InvalidValueError("--output", args.output, "a file name ending in .png")

@@ -58,11 +58,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..body import BodyModel
     from ..errors import InvalidValueError
-    from ..validate import validate
+    from ..validation.validate import validate
 
     if args.samples < 1:
         raise InvalidValueError("--samples", args.samples, "at least 1")
-    from ..robot import load_robot
+    from ..robot.model import load_robot
 
     robot = load_robot(args.robot, package_dirs=args.package_dir, srdf=args.srdf, accept_srdf=args.accept_srdf)
     body = BodyModel.load(model_file(args.model, robot), robot_links=robot.links) if args.model else None
@@ -71,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
                       progress=not args.no_progress, accept_disabled=args.accept_srdf)
     doc = result.to_dict()
     if args.report:
-        from ..report import write_report
+        from ..validation.report import write_report
 
         paths = write_report(result, args.report)
         doc["report"] = {k: str(v) for k, v in paths.items()}

@@ -44,7 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--all-pairs", action="store_true",
                    help="paper humanoid: also Table I's unlikely pairs (default: the likely ones)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=METRES", dest="overrides",
-                   help="paper humanoid: replace a dimension of elcaps.paper_humanoid.DIMENSIONS (repeatable), "
+                   help="paper humanoid: replace a dimension of elcaps.paper.humanoid.DIMENSIONS (repeatable), "
                         "e.g. --set torso_cap_height=0.10; kinematic ones (lengths, offsets) rebuild the URDF")
     p.add_argument("--out", default=None, metavar="DIR", help="write the PNG cross-sections (Figs. 6-8) here")
     add_json_argument(p)
@@ -65,7 +65,7 @@ def _last_link(robot, joint: str) -> str:
 def _generic(args, robot):
     from ..body import BodyModel
     from ..errors import InvalidValueError
-    from ..workspace import arm_workspace, base_configuration, circular_variant, joint_values, static_links
+    from ..paper.workspace import arm_workspace, base_configuration, circular_variant, joint_values, static_links
 
     if not args.joints:
         raise InvalidValueError("--joints", None, "the arm's joints for a robot other than paper-humanoid")
@@ -102,9 +102,9 @@ def _overrides(items: list[str]) -> dict[str, float]:
 
 def run(args: argparse.Namespace) -> int:
     from ..errors import InvalidValueError
-    from ..paper_humanoid import paper_humanoid_body
-    from ..robot import load_robot
-    from ..workspace import arm_workspace, save_figures
+    from ..paper.humanoid import paper_humanoid_body
+    from ..paper.workspace import arm_workspace, save_figures
+    from ..robot.model import load_robot
 
     if args.out is not None:
         check_output_dir(args.out, "--out")  # before the workspace is computed
@@ -114,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
     if overrides:
         import tempfile
 
-        from ..paper_humanoid import write_robot_files
+        from ..paper.humanoid import write_robot_files
 
         tmp = tempfile.TemporaryDirectory(prefix="elcaps-humanoid-")
         robot = load_robot(write_robot_files(tmp.name, overrides))
@@ -122,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         robot = load_robot(args.robot, package_dirs=args.package_dir, srdf=args.srdf)
     if args.robot == PAPER and not args.model:
-        from ..paper_humanoid import arm_joint_names
+        from ..paper.humanoid import arm_joint_names
 
         # the analytic models; the pairs are Table I's that move with the joints (arm_pairs for an arm)
         names = ("elliptical", "circular") if args.torso == "both" else (args.torso,)

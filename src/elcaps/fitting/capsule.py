@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..shapes import Capsule
+from ..geometry.shapes import Capsule
 from ._kernels import (
     KIND_CAPSULE,
     capsule_solve,

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..shapes import Ellipsoid
+from ..geometry.shapes import Ellipsoid
 from .prepare import PointSet, prepare_points
 
 

@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from ..shapes import Capsule, Ellipsoid, EllipticalCapsule
+from ..geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule
 from ._kernels import KIND_ELLIPTICAL, ecaps_solve, frame_from_axis, nelder_mead, rotvec_matrix
 from .capsule import capsule_search, principal_axes
 from .ellipsoid import mvee

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..body import BodyModel, LinkShape
 from ..errors import InvalidValueError, UnknownLinkError
-from ..shapes import Shape, shape_from_dict
+from ..geometry.shapes import Shape, shape_from_dict
 from .clearance import clearance_planes, reference_configurations
 from .multi import MAX_SHAPES, certify_union, fit_link_shapes
 from .refine import REFERENCE_WEIGHT, merge_raw, reduce_planes, sampled_planes
@@ -79,7 +79,7 @@ def link_modes(robot: Any, shapes: str | Mapping[str, str]) -> dict[str, str]:
 
 
 def _fallback_pairs(robot: Any) -> list[tuple[str, str]]:
-    """All link pairs minus the SRDF's disabled ones minus parent/child pairs (no ``elcaps.pairs``)."""
+    """All link pairs minus the SRDF's disabled ones minus parent/child pairs (no ``elcaps.collision_matrix``)."""
     disabled: set[frozenset[str]] = set()
     if getattr(robot, "srdf_path", None):
         for elem in ET.parse(robot.srdf_path).getroot().iter("disable_collisions"):
@@ -92,9 +92,9 @@ def _fallback_pairs(robot: Any) -> list[tuple[str, str]]:
 
 
 def default_pairs(robot: Any) -> list[tuple[str, str]]:
-    """``elcaps.pairs.default_pairs(robot)`` when that module provides it, else :func:`_fallback_pairs`."""
-    if importlib.util.find_spec("elcaps.pairs") is not None:
-        fn = getattr(importlib.import_module("elcaps.pairs"), "default_pairs", None)
+    """``elcaps.collision_matrix.default_pairs(robot)`` when that module provides it, else :func:`_fallback_pairs`."""
+    if importlib.util.find_spec("elcaps.collision_matrix") is not None:
+        fn = getattr(importlib.import_module("elcaps.collision_matrix"), "default_pairs", None)
         if fn is not None:
             return [tuple(p) for p in fn(robot)]
     return _fallback_pairs(robot)
@@ -118,7 +118,7 @@ def urdf_reference(robot: Any) -> str:
     path = Path(robot.urdf_path).resolve()
     roots = []
     try:
-        from ..robot_files import example_robot_data_robots, shipped_robots_dir
+        from ..robot.files import example_robot_data_robots, shipped_robots_dir
 
         roots = [example_robot_data_robots(), shipped_robots_dir()]
     except Exception:  # the reference is informational only
@@ -169,7 +169,7 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
 
     Parameters
     ----------
-    robot : :class:`elcaps.robot.Robot`
+    robot : :class:`elcaps.robot.model.Robot`
         Its ``vertices(link)`` (K, 3) are enclosed, each link in its own frame.
     shapes : ``"auto"`` (the least-volume kind per link), a kind (``"sphere"``, ``"capsule"``,
         ``"ellipsoid"``, ``"elliptical_capsule"``) for every link, or a dict ``{link: kind}``
@@ -177,7 +177,7 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
     margin : metres every shape is inflated by after fitting (``shape.inflated``).
     max_overshoot : metres a shape may stand outside its link's convex hull before the link is
         split into several shapes (at most ``max_shapes``); ``None`` keeps one shape per link.
-    pairs : the active link pairs; default ``elcaps.pairs.default_pairs(robot)``.
+    pairs : the active link pairs; default ``elcaps.collision_matrix.default_pairs(robot)``.
     progress : show a progress bar on stderr.
     max_shapes : the most shapes one link may get.
     keep_clear : configurations in which active pairs that are apart on the convex hulls must stay

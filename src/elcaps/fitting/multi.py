@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
-from ..shapes import Shape
+from ..geometry.shapes import Shape
 from ._kernels import fibonacci_directions
 from .capsule import principal_axes
 from .prepare import as_points, hull_vertices, pad_degenerate

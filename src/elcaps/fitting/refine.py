@@ -6,7 +6,7 @@ the meshes do not — a false positive. :mod:`.clearance` removes them for the S
 postures; this module does the same on **sampled** configurations:
 
 1. draw seeded random configurations (a seed of their own, not the validation's);
-2. with the current shapes (:class:`elcaps.checker.Checker`) find the active pairs whose shapes
+2. with the current shapes (:class:`elcaps.check.checker.Checker`) find the active pairs whose shapes
    collide; coal gives the distance of the two links' convex hulls there;
 3. for each such pair whose hulls are apart, the hulls' maximum-margin separating plane gives each
    link a half-space (in the link frame) that contains its hull: ``n·x ≤ h_H(n) + m``. The
@@ -65,7 +65,7 @@ def sampled_planes(robot: Any, body: Any, pairs: Sequence[tuple[str, str]], conf
     link frame, its margin over the link hull's support ``o - h_H(n)`` (metres, before the
     floor of :func:`reduce_planes`) and the two hulls' distance in that configuration.
     """
-    from ..checker import Checker  # local: the checker imports the compiled batch kernels
+    from ..check.checker import Checker  # local: the checker imports the compiled batch kernels
 
     if not pairs or len(configurations) == 0:
         return {}

@@ -7,7 +7,7 @@ from collections.abc import Iterable
 import numpy as np
 
 from ..errors import InvalidValueError
-from ..shapes import KIND_NAMES, Shape
+from ..geometry.shapes import KIND_NAMES, Shape
 from .capsule import capsule_search
 from .ellipsoid import ellipsoid_search
 from .elliptical_capsule import ecaps_search

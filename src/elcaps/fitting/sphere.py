@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..shapes import Sphere
+from ..geometry.shapes import Sphere
 from .prepare import PointSet, prepare_points
 
 _REL = 1e-12

@@ -15,7 +15,7 @@ import functools
 
 import numpy as np
 
-from ..shapes import Capsule, Ellipsoid, EllipticalCapsule, Shape, Sphere
+from ..geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Shape, Sphere
 from ._kernels import fibonacci_directions
 
 _SAFETY = 1e-12  # relative extra growth so that rounding cannot leave a point on the wrong side

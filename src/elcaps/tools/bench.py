@@ -25,12 +25,12 @@ import numba
 import numpy as np
 import pinocchio as pin
 
-from .body import BodyModel
-from .checker import Checker
-from .errors import InvalidValueError
-from .kinematics import FREE_FLYER, PRISMATIC_UNALIGNED, REVOLUTE_UNBOUNDED_UNALIGNED, RUBX
-from .robot import Robot
-from .shapes import Capsule, Ellipsoid, EllipticalCapsule, Shape, Sphere, frame_from_axis
+from ..body import BodyModel
+from ..check.checker import Checker
+from ..errors import InvalidValueError
+from ..geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Shape, Sphere, frame_from_axis
+from ..robot.kinematics import FREE_FLYER, PRISMATIC_UNALIGNED, REVOLUTE_UNBOUNDED_UNALIGNED, RUBX
+from ..robot.model import Robot
 
 
 def _best_time(fn: Callable[[], Any], repeat: int = 3) -> tuple[float, float]:

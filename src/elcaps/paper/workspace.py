@@ -21,10 +21,10 @@ from typing import Any
 
 import numpy as np
 
-from .body import BodyModel
-from .errors import InvalidValueError, UnknownLinkError, UnsupportedJointError
-from .robot import Robot
-from .shapes import Capsule, EllipticalCapsule
+from ..body import BodyModel
+from ..errors import InvalidValueError, UnknownLinkError, UnsupportedJointError
+from ..geometry.shapes import Capsule, EllipticalCapsule
+from ..robot.model import Robot
 
 GRID = 0.02  # metres: the paper maps workspace points to the nearest 2 cm
 SLAB = 0.10  # metres: thickness of the paper's cross-sections
@@ -244,7 +244,7 @@ class _Collider:
     in chunks of :data:`CHUNK` configurations."""
 
     def __init__(self, robot: Robot, body: BodyModel, pairs: Sequence[tuple[str, str]]) -> None:
-        from .checker import Checker
+        from ..check.checker import Checker
 
         links = {l for p in pairs for l in p}
         shapes = [s for s in body.shapes if s.link in links]
@@ -316,7 +316,7 @@ def _same_shapes(bodies: Mapping[str, BodyModel], pair: tuple[str, str]) -> bool
 def _positions(robot: Robot, frame: str, joints: Sequence[str], idx_q: Sequence[int],
                values: Sequence[np.ndarray], q0: np.ndarray, depth: int) -> np.ndarray:
     """World positions of ``frame`` on the ``depth``-joint sub-grid: (prod n_0..n_{d-1}, 3)."""
-    from .kinematics import compile_kinematics
+    from ..robot.kinematics import compile_kinematics
 
     model = robot.model
     fid = model.getFrameId(frame)
@@ -439,14 +439,14 @@ def paper_workspace(step_deg: float = 5.0, torso: str = "both", side: str = "rig
     step_deg : joint grid step in degrees (5° → 45·49·37·31 ≈ 2.5 M configurations).
     torso : ``"elliptical"``, ``"circular"`` or ``"both"``.
     side : which arm moves (the other one hangs at q = 0).
-    overrides : dimension name -> metres (see :data:`elcaps.paper_humanoid.DIMENSIONS`). Dimensions
+    overrides : dimension name -> metres (see :data:`elcaps.paper.humanoid.DIMENSIONS`). Dimensions
         that move joints (lengths, shoulder offsets) need a matching ``robot`` (see
-        :func:`elcaps.paper_humanoid.write_robot_files`).
+        :func:`elcaps.paper.humanoid.write_robot_files`).
     likely_only : Table I pairs: likely only (default) or also the unlikely ones.
     robot : the loaded humanoid (default ``load_robot("paper-humanoid")``).
     """
-    from .paper_humanoid import TORSOS, arm_joint_names, arm_pairs, paper_humanoid_body
-    from .robot import load_robot
+    from ..robot.model import load_robot
+    from .humanoid import TORSOS, arm_joint_names, arm_pairs, paper_humanoid_body
 
     if torso not in (*TORSOS, "both"):
         raise InvalidValueError("torso", torso, "'elliptical', 'circular' or 'both'")

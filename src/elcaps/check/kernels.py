@@ -1,10 +1,10 @@
 """Compiled per-configuration and batched kernels of the checker.
 
-Per configuration: forward kinematics of the compiled joints (:mod:`elcaps.kinematics`), every
+Per configuration: forward kinematics of the compiled joints (:mod:`elcaps.robot.kinematics`), every
 shape's world pose once, then the shape pairs. Shape pairs are stored sorted in two groups:
 
 - *round* pairs (sphere / capsule against sphere / capsule): the narrow phase's segment–segment
-  kernel inlined (:func:`elcaps.narrowphase.segment.segment_params_core`, the one ``elcaps.distance``
+  kernel inlined (:func:`elcaps.geometry.narrowphase.segment.segment_params_core`, the one ``elcaps.distance``
   uses too), ``distance = |closest points| - r_a - r_b``;
 - *general* pairs (anything with an ellipsoid or an elliptical capsule): the narrow phase's
   kernels, behind a conservative pre-test on each shape's *outer* capsule (the axis segment swept
@@ -47,9 +47,9 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .kinematics import joint_placements_one
-from .narrowphase.kernels import general_value_bounded, overlap_fast, paper_collide, signed_distance
-from .narrowphase.segment import segment_params_core
+from ..geometry.narrowphase.kernels import general_value_bounded, overlap_fast, paper_collide, signed_distance
+from ..geometry.narrowphase.segment import segment_params_core
+from ..robot.kinematics import joint_placements_one
 
 CHUNK = 64  # configurations per parallel work item (at most; see chunk_size)
 ROW_PAD = 8  # a row's length is a multiple of this: 8 doubles, one AVX-512 vector (two AVX2 ones)
@@ -76,7 +76,7 @@ def _round_distance(rx, ry, rz, dx, dy, dz, ex, ey, ez, a, e, inv_a, inv_e):
     lengths ``a = |d|²``, ``e = |e|²`` and their inverses (``segment.inverse_len2``).
 
     The closest points come from the narrow phase's one segment–segment kernel
-    (:func:`elcaps.narrowphase.segment.segment_params_core`: cross-product stationary point,
+    (:func:`elcaps.geometry.narrowphase.segment.segment_params_core`: cross-product stationary point,
     length-relative thresholds, branch free so that the loop over pairs is SIMD-vectorised), the
     same that ``elcaps.distance`` uses for capsule pairs.
     """

@@ -377,7 +377,7 @@ def paper_collide(kind_a, pa, kind_b, pb):
     Circular capsule P against circular capsule, elliptical capsule or ellipsoid Q (Section III,
     steps 1–8, critical points eqs 3–13, sphere tests eqs 14–24, ``d_m = r_p + r_q`` or ``r_p``),
     and sphere against capsule, ellipsoid or elliptical capsule (III.C). ``distance`` is the
-    paper's estimate ``min(valid d_i) - d_m`` (see :mod:`elcaps.narrowphase.paper` for what is done
+    paper's estimate ``min(valid d_i) - d_m`` (see :mod:`elcaps.geometry.narrowphase.paper` for what is done
     where the paper is silent). Pairs the paper does not define (sphere–sphere, ellipsoid or
     elliptical capsule against ellipsoid or elliptical capsule) return the exact signed distance
     and its sign (``collision = distance < 0``).

@@ -1,7 +1,7 @@
 """Python API of the narrow phase: ``distance(shape_a, shape_b, method)``.
 
 Both methods call the same compiled kernels as the batched checker
-(:func:`elcaps.narrowphase.kernels.signed_distance`, :func:`.kernels.paper_collide` /
+(:func:`elcaps.geometry.narrowphase.kernels.signed_distance`, :func:`.kernels.paper_collide` /
 :func:`.paper.paper_details`) on ``shape.packed()``.
 """
 
@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import InvalidValueError
+from ...errors import InvalidValueError
 from ..shapes import Shape
 from .kernels import paper_defined, signed_distance, signed_distance_value
 from .paper import P_SECTIONS, Q_SECTIONS, paper_details

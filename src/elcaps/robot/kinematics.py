@@ -24,7 +24,7 @@ import numba as nb
 import numpy as np
 import pinocchio as pin
 
-from .errors import UnsupportedJointError
+from ..errors import UnsupportedJointError
 
 # Joint type codes of the compiled model.
 RX, RY, RZ, REVOLUTE_UNALIGNED = 0, 1, 2, 3

@@ -2,7 +2,7 @@
 
 ``distance(shape_a, shape_b, method="exact")`` returns a :class:`Contact`; ``method="paper"``
 returns a :class:`PaperContact`. The compiled kernels for the batched checker are in
-:mod:`elcaps.narrowphase.kernels` (``signed_distance``, ``signed_distance_value``,
+:mod:`elcaps.geometry.narrowphase.kernels` (``signed_distance``, ``signed_distance_value``,
 ``paper_collide``).
 """
 

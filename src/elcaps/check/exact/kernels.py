@@ -1,11 +1,11 @@
 """Compiled GJK / EPA between convex hulls (vertex sets) under rigid poses, batched over configurations.
 
 A hull is a run of rows ``V[s:e]`` (joint frame) of the packed vertex array, posed by a flat
-placement ``M`` (12,) = ``[R row-major, t]`` (:mod:`elcaps.kinematics`). Its support point in a world
+placement ``M`` (12,) = ``[R row-major, t]`` (:mod:`elcaps.robot.kinematics`). Its support point in a world
 direction ``d`` is ``R v* + t`` with ``v* = argmax_v v·(Rᵀd)`` over its vertices: one pass over the
 vertices, no adjacency needed.
 
-The GJK and EPA are the ones of :mod:`elcaps.narrowphase.gjk` / :mod:`elcaps.narrowphase.epa` (the
+The GJK and EPA are the ones of :mod:`elcaps.geometry.narrowphase.gjk` / :mod:`elcaps.geometry.narrowphase.epa` (the
 simplex reduction ``_reduce`` is imported; EPA's polytope growth, with its flood-filled horizon and its
 upper-bound fallback when uncertified, is restated here for hull supports), with the hull support in
 place of the packed shapes' one:
@@ -29,8 +29,8 @@ import math
 import numba as nb
 import numpy as np
 
-from ..kinematics import joint_placements_one
-from ..narrowphase.gjk import GJK_MAX_ITER, GJK_TOL, INTERSECT_TOL, _reduce
+from ...geometry.narrowphase.gjk import GJK_MAX_ITER, GJK_TOL, INTERSECT_TOL, _reduce
+from ...robot.kinematics import joint_placements_one
 
 CHUNK = 16  # configurations per parallel work item
 EPA_TOL = 1e-11
@@ -323,7 +323,7 @@ def hull_gjk(V, NB, NO, sa, ea, Ma, sb, eb, Mb, dx, dy, dz, wa, wb):
 def hull_epa(V, NB, NO, sa, ea, Ma, sb, eb, Mb, scale, wa, wb) -> float:
     """Penetration depth (≥ 0) of two intersecting posed hulls; writes witnesses ``wa``, ``wb`` (3,).
 
-    :func:`elcaps.narrowphase.epa.epa`'s algorithm (start: the 6 axis supports; grow the face of
+    :func:`elcaps.geometry.narrowphase.epa.epa`'s algorithm (start: the 6 axis supports; grow the face of
     smallest offset until its support gap is ≤ 1e-11 m) on the hull supports. ``scale`` is a length
     bounding both hulls (it sets the visibility tolerance 1e-13 ``scale``).
     """
@@ -520,9 +520,9 @@ def collide_batch(Q, parent, code, idx_q, placement, axis, gjoint, V, NB, NO, of
     Parameters
     ----------
     Q : (N, nq) configurations.
-    parent, code, idx_q, placement, axis : the compiled kinematics (:class:`elcaps.kinematics.Kinematics`).
+    parent, code, idx_q, placement, axis : the compiled kinematics (:class:`elcaps.robot.kinematics.Kinematics`).
     gjoint : (G,) compiled joint index of each packed geometry (J = the universe: identity row).
-    V, off, center, radius : the packed hulls (:class:`elcaps.exact.hulls.Hulls`).
+    V, off, center, radius : the packed hulls (:class:`elcaps.check.exact.hulls.Hulls`).
     gpairs : (GP, 2) packed geometry indices of the geometry pairs, grouped by link pair;
         link pair ``p`` owns rows ``poff[p]:poff[p + 1]`` (``poff`` (P + 1,)).
     flagged : (N, P) bool; out : (N, P) bool, written only where flagged (caller zeroes it).

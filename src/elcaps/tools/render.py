@@ -7,10 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import atomic_write
-from .body import BodyModel
-from .robot import Robot
-from .shapes import Shape
+from .._io import atomic_write
+from ..body import BodyModel
+from ..geometry.shapes import Shape
+from ..robot.model import Robot
 
 
 def surface_grid(shape: Shape, n: int = 24) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -6,13 +6,13 @@ import numba
 import numpy as np
 import pinocchio as pin
 
-from . import batch
-from .body import BodyModel
-from .errors import InvalidValueError
-from .kinematics import Kinematics, compile_kinematics
-from .narrowphase.segment import inverse_len2
-from .robot import Robot
-from .shapes import CAPSULE
+from ..body import BodyModel
+from ..errors import InvalidValueError
+from ..geometry.narrowphase.segment import inverse_len2
+from ..geometry.shapes import CAPSULE
+from ..robot.kinematics import Kinematics, compile_kinematics
+from ..robot.model import Robot
+from . import kernels as batch
 
 METHODS = ("exact", "paper")
 SERIAL_MAX = batch.CHUNK  # batches up to this size run on the calling thread
@@ -92,7 +92,7 @@ class Checker:
         shape_joint = np.array([kin.index_of(j) for j in joints], dtype=np.int64)
         shape_kind = np.array(kinds, dtype=np.int64)
         shape_local = np.array(local, dtype=np.float64).reshape(-1, 16)
-        seg_local = np.zeros((len(kinds), 10))  # see elcaps.batch
+        seg_local = np.zeros((len(kinds), 10))  # see elcaps.check.kernels
         for s, p in enumerate(shape_local):
             z = p[[5, 8, 11]]
             seg_local[s, 0:3] = p[0:3] - p[15] * z

@@ -24,7 +24,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from .robot import Robot
+from .model import Robot
 
 Progress = Callable[[int], None]
 

@@ -10,7 +10,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
-from .errors import MalformedURDFError, MissingMeshError, RobotFileNotFoundError
+from ..errors import MalformedURDFError, MissingMeshError, RobotFileNotFoundError
 
 
 @dataclass(frozen=True)
@@ -69,7 +69,7 @@ SHIPPED_MODELS = ("talos", "g1", "panda", "ur5")
 
 def shipped_model_path(name: str) -> Path:
     """The fitted (refined) model elcaps ships for a known robot: ``robots/models/<name>.json``."""
-    from .errors import InvalidValueError
+    from ..errors import InvalidValueError
 
     if name not in SHIPPED_MODELS:
         raise InvalidValueError("robot with a shipped model", name, "one of " + ", ".join(SHIPPED_MODELS))

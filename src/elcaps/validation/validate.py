@@ -34,10 +34,10 @@ from typing import Any
 
 import numpy as np
 
-from .body import BodyModel
-from .errors import InvalidValueError, UnknownLinkError
-from .mesh_oracle import MeshOracle
-from .robot import Robot
+from ..body import BodyModel
+from ..errors import InvalidValueError, UnknownLinkError
+from ..robot.mesh_oracle import MeshOracle
+from ..robot.model import Robot
 
 #: Tolerance (metres) of the enclosure checks: vertex inside shape, shape distance ≤ hull distance.
 ENCLOSURE_TOL = 1e-9
@@ -364,7 +364,7 @@ def switched_off_collisions(robot: Robot, active: list[tuple[str, str]], Q: np.n
     (SwitchedOffPairs, (N,) bool)
         The counts, and per configuration whether a non-by-design switched-off pair collides.
     """
-    from .pairs import all_pairs, direct_adjacent_pairs, rigid_pairs
+    from ..collision_matrix import all_pairs, direct_adjacent_pairs, rigid_pairs
 
     on = {frozenset(p) for p in active}
     off = [p for p in all_pairs(robot) if frozenset(p) not in on]
@@ -416,7 +416,7 @@ def checker_distances(robot: Robot, body: BodyModel, Q: np.ndarray, cutoff: floa
 
     With ``cutoff`` the values are ``min(distance, cutoff)`` (the checker skips far pairs).
     """
-    from .checker import Checker
+    from ..check.checker import Checker
 
     checker = Checker(robot, body)
     if len(Q) == 0:
@@ -465,7 +465,7 @@ def validate_models(
     progress : show tqdm progress bars on stderr.
     distance_function : ``f(robot, body, Q (N, nq), cutoff=None) -> (N, P)`` signed distances of
         ``body.pairs`` (with ``cutoff``: ``min(distance, cutoff)``); default the compiled
-        :class:`elcaps.checker.Checker` (:func:`checker_distances`).
+        :class:`elcaps.check.checker.Checker` (:func:`checker_distances`).
     fit_seconds : time spent fitting each model, reported in its ``seconds``.
     accept_disabled : collisions through switched-off pairs do not fail a fit (they are still counted).
     switched_off : run coal on the meshes of the pairs not in the active list (default True).
@@ -596,7 +596,7 @@ def validate(
         ``.passed`` is False if any fit has a false negative, a collision through a switched-off
         pair (by-design pairs aside, unless ``accept_disabled``) or a vertex outside its shapes.
     """
-    from .fitting import fit
+    from ..fitting import fit
 
     models: dict[str, BodyModel] = {}
     fit_seconds: dict[str, float] = {}

@@ -26,7 +26,7 @@ from .errors import InvalidValueError, UnknownLinkError
 
 if TYPE_CHECKING:
     from .body import BodyModel
-    from .robot import Robot
+    from .robot.model import Robot
 
 Pair = tuple[str, str]
 
@@ -106,7 +106,7 @@ def srdf_disabled_pairs(robot: Robot, srdf_path: str | None = None) -> dict[Pair
     checked (:func:`check_srdf`) and a known-unsafe file warned about (:func:`warn_if_unsafe`),
     once per robot and file.
     """
-    from .srdf import read_disabled_pairs
+    from .robot.srdf import read_disabled_pairs
 
     path = srdf_path if srdf_path is not None else robot.srdf_path
     if path is None:
@@ -126,7 +126,7 @@ _CHECKED: weakref.WeakKeyDictionary[Any, set[str]] = weakref.WeakKeyDictionary()
 def srdf_checks(robot: Robot, srdf_path: str | Path | None = None, stacklevel: int = 4) -> dict[Pair, float]:
     """:func:`check_srdf` and :func:`warn_if_unsafe` for ``robot`` and an SRDF, once per (robot, file).
 
-    :func:`elcaps.robot.load_robot` calls it, so a known-unsafe SRDF warns once at load and not
+    :func:`elcaps.robot.model.load_robot` calls it, so a known-unsafe SRDF warns once at load and not
     again at every :func:`default_pairs`. Returns the known-unsafe pairs ({} if none or unknown).
     """
     path = srdf_path if srdf_path is not None else robot.srdf_path
@@ -159,7 +159,7 @@ def _table_one(robot: Robot) -> list[Pair] | None:
     if robot.name != "paper-humanoid":
         return None
     try:
-        module = importlib.import_module(f"{__package__}.paper_humanoid")
+        module = importlib.import_module(f"{__package__}.paper.humanoid")
     except ModuleNotFoundError:
         return None
     fn = getattr(module, "table_one_pairs", None)
@@ -175,7 +175,7 @@ def _table_one(robot: Robot) -> list[Pair] | None:
 def default_pairs(robot: Robot, accept_srdf: bool | None = None) -> list[Pair]:
     """The active pairs a model gets when it is fitted (cheap: no sampling).
 
-    - the paper's humanoid: the paper's Table I likely pairs (``elcaps.paper_humanoid``);
+    - the paper's humanoid: the paper's Table I likely pairs (``elcaps.paper.humanoid``);
     - every robot: all pairs minus the ``Adjacent`` and the rigid (same-joint) ones;
     - a robot with an SRDF: minus its ``<disable_collisions>`` too, **except** the pairs that the
       shipped audit table (:data:`KNOWN_UNSAFE_SRDF`) saw collide on the meshes: those stay active
@@ -244,7 +244,7 @@ def mesh_collisions(robot: Robot, pairs: Sequence[Pair], q: np.ndarray, progress
     -------
     (N, P) bool.
     """
-    from .mesh_oracle import MeshOracle
+    from .robot.mesh_oracle import MeshOracle
 
     Q, _ = robot.check_configurations(q)
     with _progress(len(Q), desc, progress) as bar:
@@ -259,13 +259,13 @@ def _check_body(robot: Robot, body: Any) -> None:
 
 
 def _shape_checker(robot: Robot, body: BodyModel | None, pairs: Sequence[Pair]):
-    """A :class:`elcaps.checker.Checker` for ``pairs`` with ``body``'s shapes (fitted if None)."""
+    """A :class:`elcaps.check.checker.Checker` for ``pairs`` with ``body``'s shapes (fitted if None)."""
     _check_body(robot, body)
     if body is None:
         from .fitting import fit
 
         body = fit(robot)
-    from .checker import Checker
+    from .check.checker import Checker
 
     missing = [link for link in robot.links if link not in set(body.links)]
     if missing:
@@ -423,8 +423,8 @@ class PairMatrix:
                 "free_upper95": upper_bound(n - k, n)}
 
     def write_srdf(self, path: str, robot_name: str | None = None):
-        """Write the disabled pairs as an SRDF (see :func:`elcaps.srdf.write_srdf`)."""
-        from .srdf import write_srdf
+        """Write the disabled pairs as an SRDF (see :func:`elcaps.robot.srdf.write_srdf`)."""
+        from .robot.srdf import write_srdf
 
         return write_srdf(path, robot_name or self.robot, self.disabled)
 
@@ -904,7 +904,7 @@ def check_srdf(robot: Robot, srdf_path: str | Path | None = None, stacklevel: in
     dict with ``unknown_links`` and ``unknown_joints`` (``"state: joint"``), sorted.
     """
     from .errors import MalformedSRDFError
-    from .srdf import read_disabled_pairs, read_group_state_joints
+    from .robot.srdf import read_disabled_pairs, read_group_state_joints
 
     path = srdf_path if srdf_path is not None else robot.srdf_path
     if path is None:

@@ -35,7 +35,7 @@ no point of any shape more than ``max_step``.
 
 Exact tier
 ----------
-``exact`` (an :class:`elcaps.exact.ExactTier` on the checker's pairs, or its mode ``"hulls"`` /
+``exact`` (an :class:`elcaps.check.exact.ExactTier` on the checker's pairs, or its mode ``"hulls"`` /
 ``"meshes"``): a configuration whose shapes overlap is re-decided on the exact geometry for the
 overlapping pairs only (the shapes enclose the meshes, so a configuration free on the shapes is free
 on the exact geometry).
@@ -50,7 +50,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from .errors import InvalidValueError
+from ..errors import InvalidValueError
 
 if TYPE_CHECKING:
     from .checker import Checker
@@ -58,7 +58,7 @@ if TYPE_CHECKING:
 
 DEFAULT_RESOLUTION = 0.02  # radians / metres per interpolation step in the tangent space
 PARALLEL_MIN = 1024  # levels with fewer configurations are checked in serial chunks
-SERIAL_CHUNK = 64  # at most elcaps.checker.SERIAL_MAX: one in_collision call on the calling thread
+SERIAL_CHUNK = 64  # at most elcaps.check.checker.SERIAL_MAX: one in_collision call on the calling thread
 
 _exact_tiers: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 _plans: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()

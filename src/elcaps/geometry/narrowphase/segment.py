@@ -55,7 +55,7 @@ def segment_params_core(rx, ry, rz, d1x, d1y, d1z, d2x, d2y, d2z, a, e, inv_a, i
     """Closest-point parameters ``(s, t)`` given ``r = p0 - q0``, the squared lengths ``a``, ``e``
     and their inverses from :func:`inverse_len2`; branch free (selects only), so that the
     checker's loop over pairs is SIMD-vectorised. This is the one segment–segment kernel of elcaps:
-    :func:`segment_segment_params` and the checker's round pairs (:mod:`elcaps.batch`) both call it.
+    :func:`segment_segment_params` and the checker's round pairs (:mod:`elcaps.check.kernels`) both call it.
 
     A segment is a point when its squared length is ``<= 1e-30 m²`` or ``<= 1e-24`` times the
     other's (its inverse is then taken as 0, which gives it the parameter 0); the segments are

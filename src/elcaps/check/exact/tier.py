@@ -7,8 +7,8 @@ apart is apart on the meshes (and on the hulls). Only the pairs the shapes canno
 Modes
 -----
 ``"hulls"``
-    Each collision geometry object's convex hull (:mod:`elcaps.exact.hulls`), posed by the compiled
-    batched kinematics and decided by the compiled GJK / EPA of :mod:`elcaps.exact.kernels`, in
+    Each collision geometry object's convex hull (:mod:`elcaps.check.exact.hulls`), posed by the compiled
+    batched kinematics and decided by the compiled GJK / EPA of :mod:`elcaps.check.exact.kernels`, in
     parallel over configurations. A link pair collides when any of its geometry pairs' hulls
     intersect; its distance is the smallest signed distance of its geometry pairs (GJK distance, or
     minus EPA's penetration depth).
@@ -29,9 +29,9 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
-from ..errors import InvalidValueError
-from ..kinematics import compile_kinematics
-from ..robot import Robot
+from ...errors import InvalidValueError
+from ...robot.kinematics import compile_kinematics
+from ...robot.model import Robot
 from . import kernels
 from .hulls import Hulls, build_hulls
 

@@ -1,7 +1,7 @@
 """Convex hulls of a robot's collision geometry, packed for the compiled kernels.
 
 Every geometry object of every link with collision geometry gets the convex hull of the vertices
-:func:`elcaps.primitives.geometry_vertices` gives it (a mesh's own vertices; a box's corners; a
+:func:`elcaps.robot.primitives.geometry_vertices` gives it (a mesh's own vertices; a box's corners; a
 cylinder's circumscribed prism, a sphere's circumscribed polytope), computed with qhull
 (``scipy.spatial.ConvexHull``). Only the hull's vertices are kept, expressed in the frame of the
 Pinocchio *joint* the geometry hangs on (``geometry.placement`` applied), so one joint placement
@@ -28,8 +28,8 @@ import coal
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
-from ..primitives import geometry_vertices
-from ..robot import Robot
+from ...robot.model import Robot
+from ...robot.primitives import geometry_vertices
 
 MIN_CLIMB = 24  # hulls with at least this many vertices are searched by hill climbing
 

@@ -8,8 +8,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-from .atomic import atomic_write_text
-from .errors import InvalidValueError, MalformedSRDFError, RobotFileNotFoundError
+from .._io import atomic_write_text
+from ..errors import InvalidValueError, MalformedSRDFError, RobotFileNotFoundError
 
 
 def read_disabled_pairs(srdf_path: str | os.PathLike) -> dict[tuple[str, str], str]:

@@ -12,7 +12,7 @@ import coal
 import numpy as np
 from scipy.spatial import ConvexHull
 
-from .errors import InvalidValueError
+from ..errors import InvalidValueError
 
 _PRISM_SIDES = 48
 _SPHERE_POINTS = 200

@@ -25,7 +25,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from .errors import InvalidValueError
+from ..errors import InvalidValueError
 
 SPHERE, CAPSULE, ELLIPSOID, ELLIPTICAL_CAPSULE = 0, 1, 2, 3
 KIND_NAMES = ("sphere", "capsule", "ellipsoid", "elliptical_capsule")

@@ -24,8 +24,9 @@ import time
 import numpy as np
 
 from elcaps.cli.common import format_table
-from elcaps.collision_matrix import all_pairs, compare_with_srdf, default_pairs, generate_pairs, mesh_collisions
+from elcaps.collision_matrix import compare_with_srdf, generate_pairs, mesh_collisions
 from elcaps.robot.model import load_robot
+from elcaps.robot.structure import all_pairs, default_pairs
 
 
 def _shapes_available() -> bool:

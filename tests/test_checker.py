@@ -13,10 +13,10 @@ import pytest
 
 from elcaps.body import BodyModel, LinkShape
 from elcaps.check.checker import Checker
-from elcaps.collision_matrix import default_pairs
 from elcaps.errors import InvalidValueError, UnknownLinkError, UnsupportedJointError
 from elcaps.geometry.narrowphase.kernels import signed_distance
 from elcaps.geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere, frame_from_axis
+from elcaps.robot.structure import default_pairs
 
 KINDS = ("sphere", "capsule", "ellipsoid", "elliptical_capsule")
 

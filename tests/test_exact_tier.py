@@ -9,9 +9,9 @@ import pinocchio as pin
 import pytest
 
 from elcaps.check.exact import ExactTier, coal_hulls
-from elcaps.collision_matrix import default_pairs
 from elcaps.errors import ElcapsError
 from elcaps.robot.mesh_oracle import MeshOracle
+from elcaps.robot.structure import default_pairs
 
 ROBOTS = {"panda": 500, "talos": 300}  # default-suite configuration counts
 

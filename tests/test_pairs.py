@@ -10,19 +10,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from elcaps.collision_matrix import (
-    REASONS,
-    SRDFNameWarning,
-    adjacent_pairs,
-    all_pairs,
-    compare_with_srdf,
-    default_configuration,
-    default_pairs,
-    generate_pairs,
-    mesh_collisions,
-    ordered_pair,
-    rigid_pairs,
-)
+from elcaps.collision_matrix import REASONS, compare_with_srdf, generate_pairs, mesh_collisions
 from elcaps.errors import (
     InvalidValueError,
     MalformedSRDFError,
@@ -30,7 +18,15 @@ from elcaps.errors import (
     UnknownLinkError,
 )
 from elcaps.robot.model import load_robot
-from elcaps.robot.srdf import read_disabled_pairs, write_srdf
+from elcaps.robot.srdf import SRDFNameWarning, read_disabled_pairs, write_srdf
+from elcaps.robot.structure import (
+    adjacent_pairs,
+    all_pairs,
+    default_configuration,
+    default_pairs,
+    ordered_pair,
+    rigid_pairs,
+)
 
 # Hand counts, from the geometry written in each fixture's header comment, under elcaps' rules (a
 # pair is off only if it never collides or collides in every sample; MoveIt's counts in MOVEIT below).

@@ -14,22 +14,11 @@ import warnings
 import numpy as np
 import pytest
 
-from elcaps.collision_matrix import (
-    SRDFNameWarning,
-    UnsafeSRDFWarning,
-    all_pairs,
-    audit_pairs,
-    check_srdf,
-    default_pairs,
-    direct_adjacent_pairs,
-    generate_pairs,
-    mesh_collisions,
-    srdf_disabled_pairs,
-    upper_bound,
-)
+from elcaps.collision_matrix import audit_pairs, generate_pairs, mesh_collisions, upper_bound
 from elcaps.errors import ElcapsError, MalformedSRDFError
 from elcaps.robot.model import load_robot
-from elcaps.robot.srdf import read_disabled_pairs, read_group_state_joints
+from elcaps.robot.srdf import SRDFNameWarning, UnsafeSRDFWarning, read_disabled_pairs, read_group_state_joints
+from elcaps.robot.structure import all_pairs, check_srdf, default_pairs, direct_adjacent_pairs, srdf_disabled_pairs
 
 GEN_SAMPLES = 2000
 PANDA_KEPT = [("panda_link5", "panda_hand"), ("panda_link5", "panda_link7"), ("panda_link5", "panda_rightfinger")]

@@ -16,9 +16,9 @@ import pinocchio as pin
 import pytest
 
 from elcaps.body import BodyModel, LinkShape
-from elcaps.collision_matrix import default_pairs
 from elcaps.geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere
 from elcaps.robot.mesh_oracle import MeshOracle
+from elcaps.robot.structure import default_pairs
 from elcaps.validation.validate import confusion, validate_models, vertex_enclosure
 
 

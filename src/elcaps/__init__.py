@@ -2,7 +2,7 @@
 
 from .body import BodyModel, LinkShape
 from .check.checker import Checker
-from .collision_matrix import PairMatrix, default_pairs, generate_pairs
+from .collision_matrix import PairMatrix, generate_pairs
 from .errors import (
     ElcapsError,
     InvalidValueError,
@@ -21,6 +21,7 @@ from .paper.workspace import WorkspaceResult, arm_workspace, paper_workspace
 from .robot.files import KNOWN_ROBOTS
 from .robot.model import Robot, load_robot
 from .robot.srdf import read_disabled_pairs, write_srdf
+from .robot.structure import default_pairs
 from .validation.validate import ValidationResult, validate
 
 __version__ = "0.1.0"

@@ -1,8 +1,9 @@
-"""Which link pairs to test: the link tree's adjacency, the SRDF, and a MoveIt-style generated matrix.
+"""The sampled collision matrix with MoveIt's reasons: which link pairs never or always collide.
 
-Every pair is a tuple ``(a, b)`` of two links of ``robot.links`` with ``a`` before ``b`` in that
-order, and pair lists are sorted by ``(index(a), index(b))``. Reasons for a disabled pair use
-MoveIt's vocabulary (``Adjacent``, ``Default``, ``Always``, ``Never``, ``User``) plus one of
+The structural rules it starts from (adjacency, rigid pairs, the SRDF, :func:`default_pairs`) are
+in :mod:`elcaps.robot.structure`. Every pair is a tuple ``(a, b)`` of two links of ``robot.links``
+with ``a`` before ``b`` in that order, and pair lists are sorted by ``(index(a), index(b))``. Reasons
+for a disabled pair use MoveIt's vocabulary (``Adjacent``, ``Default``, ``Always``, ``Never``, ``User``) plus one of
 ours, ``Rigid``: both links hang on the same joint, so their relative pose never changes
 (Pinocchio's ``addAllCollisionPairs`` skips these pairs too); a rigid pair that touches at the
 neutral configuration is ``Default``, one that does not can never collide.
@@ -10,25 +11,31 @@ neutral configuration is ``Default``, one that does not can never collide.
 
 from __future__ import annotations
 
-import hashlib
-import importlib
 import sys
-import warnings
-import weakref
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .errors import InvalidValueError, UnknownLinkError
+from .errors import InvalidValueError
+from .robot.structure import (
+    Pair,
+    adjacent_pairs,
+    all_pairs,
+    default_configuration,
+    direct_adjacent_pairs,
+    link_index,
+    ordered_pair,
+    rigid_pairs,
+    sort_pairs,
+    srdf_disabled_pairs,
+)
 
 if TYPE_CHECKING:
     from .body import BodyModel
     from .robot.model import Robot
 
-Pair = tuple[str, str]
 
 #: Reasons, in the order they are decided (an earlier reason wins).
 REASONS = ("User", "Adjacent", "Default", "Rigid", "Always", "Never")
@@ -36,191 +43,6 @@ ORACLES = ("shapes", "meshes")
 
 
 # -- the link tree ------------------------------------------------------------------------------
-def _index(robot: Robot) -> dict[str, int]:
-    return {link: i for i, link in enumerate(robot.links)}
-
-
-def ordered_pair(robot: Robot, a: str, b: str) -> Pair:
-    """``(a, b)`` ordered by ``robot.links``; raises :class:`UnknownLinkError` or InvalidValueError."""
-    idx = _index(robot)
-    for link in (a, b):
-        if link not in idx:
-            raise UnknownLinkError(link, robot.links)
-    if a == b:
-        raise InvalidValueError("pair", (a, b), "two different links")
-    return (a, b) if idx[a] < idx[b] else (b, a)
-
-
-def _sort_pairs(robot: Robot, pairs: Iterable[Pair]) -> list[Pair]:
-    idx = _index(robot)
-    return sorted(pairs, key=lambda p: (idx[p[0]], idx[p[1]]))
-
-
-def all_pairs(robot: Robot) -> list[Pair]:
-    """Every pair of links with collision geometry, ``len(links)·(len(links)−1)/2`` of them."""
-    links = robot.links
-    return [(links[i], links[j]) for i in range(len(links)) for j in range(i + 1, len(links))]
-
-
-def adjacent_pairs(robot: Robot) -> list[Pair]:
-    """Pairs of links next to each other in the link tree, links without geometry collapsed.
-
-    Two links with geometry are adjacent when the tree path between them passes only through
-    links without geometry (MoveIt's rule: the neighbours of a link without geometry are made
-    adjacent to each other). So a child is adjacent to ``robot.parent_with_geometry(child)``,
-    and two children that meet at a geometry-less link are adjacent to each other too.
-    """
-    has_geom = set(robot.links)
-    neighbours: dict[str, set[str]] = {link: set() for link in robot.link_parent}
-    for child, parent in robot.link_parent.items():
-        if parent is not None:
-            neighbours.setdefault(parent, set()).add(child)
-            neighbours[child].add(parent)
-    found: set[Pair] = set()
-    for start in robot.links:
-        stack = list(neighbours.get(start, ()))
-        seen = {start}
-        while stack:
-            link = stack.pop()
-            if link in seen:
-                continue
-            seen.add(link)
-            if link in has_geom:
-                found.add(ordered_pair(robot, start, link))
-            else:
-                stack.extend(neighbours.get(link, ()))
-    return _sort_pairs(robot, found)
-
-
-def rigid_pairs(robot: Robot) -> list[Pair]:
-    """Pairs whose two links move with the same Pinocchio joint (constant relative pose)."""
-    joint = {link: robot.model.frames[robot.frame_ids[link]].parentJoint for link in robot.links}
-    return [(a, b) for a, b in all_pairs(robot) if joint[a] == joint[b]]
-
-
-def srdf_disabled_pairs(robot: Robot, srdf_path: str | None = None) -> dict[Pair, str]:
-    """The robot's SRDF ``<disable_collisions>`` pairs among ``robot.links`` -> reason.
-
-    Entries naming a link without collision geometry are left out (they disable nothing).
-    ``srdf_path`` defaults to ``robot.srdf_path``; no SRDF gives ``{}``. The SRDF's names are
-    checked (:func:`check_srdf`) and a known-unsafe file warned about (:func:`warn_if_unsafe`),
-    once per robot and file.
-    """
-    from .robot.srdf import read_disabled_pairs
-
-    path = srdf_path if srdf_path is not None else robot.srdf_path
-    if path is None:
-        return {}
-    srdf_checks(robot, path, stacklevel=5)
-    idx = _index(robot)
-    out: dict[Pair, str] = {}
-    for (a, b), reason in read_disabled_pairs(path).items():
-        if a in idx and b in idx and a != b:
-            out[ordered_pair(robot, a, b)] = reason
-    return {p: out[p] for p in _sort_pairs(robot, out)}
-
-
-_CHECKED: weakref.WeakKeyDictionary[Any, set[str]] = weakref.WeakKeyDictionary()
-
-
-def srdf_checks(robot: Robot, srdf_path: str | Path | None = None, stacklevel: int = 4) -> dict[Pair, float]:
-    """:func:`check_srdf` and :func:`warn_if_unsafe` for ``robot`` and an SRDF, once per (robot, file).
-
-    :func:`elcaps.robot.model.load_robot` calls it, so a known-unsafe SRDF warns once at load and not
-    again at every :func:`default_pairs`. Returns the known-unsafe pairs ({} if none or unknown).
-    """
-    path = srdf_path if srdf_path is not None else robot.srdf_path
-    if path is None:
-        return {}
-    key = str(Path(path).resolve())
-    done = _CHECKED.setdefault(robot, set())
-    if key in done:
-        return known_unsafe_pairs(path)
-    check_srdf(robot, path, stacklevel=stacklevel + 1)
-    done.add(key)
-    return warn_if_unsafe(path, stacklevel=stacklevel + 1, kept_active=not getattr(robot, "accept_srdf", False))
-
-
-def srdf_unsafe_pairs(robot: Robot, srdf_path: str | Path | None = None) -> list[Pair]:
-    """The pairs an SRDF switches off that the shipped audit table (:data:`KNOWN_UNSAFE_SRDF`) saw collide.
-
-    Only pairs of two links of ``robot.links``, ordered and sorted; [] for an SRDF not in the table.
-    """
-    path = srdf_path if srdf_path is not None else robot.srdf_path
-    if path is None:
-        return []
-    idx = _index(robot)
-    found = {ordered_pair(robot, a, b) for a, b in known_unsafe_pairs(path) if a in idx and b in idx and a != b}
-    return _sort_pairs(robot, found)
-
-
-def _table_one(robot: Robot) -> list[Pair] | None:
-    """The paper's Table I pairs for the paper's humanoid, when that module provides them."""
-    if robot.name != "paper-humanoid":
-        return None
-    try:
-        module = importlib.import_module(f"{__package__}.paper.humanoid")
-    except ModuleNotFoundError:
-        return None
-    fn = getattr(module, "table_one_pairs", None)
-    if fn is None:
-        return None
-    idx = _index(robot)
-    pairs = [tuple(p) for p in fn(likely_only=True)]
-    if all(a in idx and b in idx for a, b in pairs):
-        return _sort_pairs(robot, {ordered_pair(robot, a, b) for a, b in pairs})
-    return pairs
-
-
-def default_pairs(robot: Robot, accept_srdf: bool | None = None) -> list[Pair]:
-    """The active pairs a model gets when it is fitted (cheap: no sampling).
-
-    - the paper's humanoid: the paper's Table I likely pairs (``elcaps.paper.humanoid``);
-    - every robot: all pairs minus the ``Adjacent`` and the rigid (same-joint) ones;
-    - a robot with an SRDF: minus its ``<disable_collisions>`` too, **except** the pairs that the
-      shipped audit table (:data:`KNOWN_UNSAFE_SRDF`) saw collide on the meshes: those stay active
-      (whichever rule would switch them off; an :class:`UnsafeSRDFWarning` says so once), unless
-      ``accept_srdf``. An SRDF that leaves adjacent pairs on (kinova's: ``link_base``–``link_1``,
-      whose meshes touch in every configuration) still gets them off.
-
-    Parameters
-    ----------
-    robot : the robot.
-    accept_srdf : follow the SRDF exactly (switch off its known-colliding pairs too, as Pinocchio's
-        ``removeCollisionPairs`` does: 887 pairs for Talos). Default ``robot.accept_srdf``
-        (``load_robot(..., accept_srdf=True)``, CLI ``--accept-srdf``), else False.
-
-    Returns
-    -------
-    list[(a, b)] in ``robot.links`` order.
-    """
-    table = _table_one(robot)
-    if table is not None:
-        return table
-    if accept_srdf is None:
-        accept_srdf = bool(getattr(robot, "accept_srdf", False))
-    off = set(rigid_pairs(robot)) | set(adjacent_pairs(robot))
-    if robot.srdf_path is not None:
-        off |= set(srdf_disabled_pairs(robot))
-        if not accept_srdf:
-            off -= set(srdf_unsafe_pairs(robot))
-    return [p for p in all_pairs(robot) if p not in off]
-
-
-def default_configuration(robot: Robot) -> np.ndarray:
-    """(nq,) the neutral configuration moved into the joint limits (MoveIt's default state).
-
-    Each coordinate of ``robot.neutral()`` outside its finite limits becomes the middle of the
-    limits (MoveIt's rule for a joint whose zero is out of bounds, e.g. Panda's joint 4);
-    quaternion and unbounded coordinates are kept.
-    """
-    q = robot.neutral().copy()
-    lo, hi = robot.lower, robot.upper
-    out = np.isfinite(lo) & np.isfinite(hi) & ((q < lo) | (q > hi))
-    q[out] = 0.5 * (lo[out] + hi[out])
-    return q
-
-
 # -- collision oracles --------------------------------------------------------------------------
 def _progress(total: int, desc: str, enabled: bool):
     from tqdm.auto import tqdm
@@ -330,14 +152,6 @@ SHAPES_WARNING = ("oracle 'shapes': the fitted shapes are larger than the meshes
                   "whose meshes collide (e.g. as Default); use the meshes oracle for a pair list to rely on")
 
 
-class UnsafeSRDFWarning(UserWarning):
-    """An SRDF switches off link pairs whose meshes are known to collide (an audit found them)."""
-
-
-class SRDFNameWarning(UserWarning):
-    """An SRDF names links or joints the robot does not have; those entries were ignored."""
-
-
 def upper_bound(k: int, n: int, level: float = 0.95) -> float:
     """One-sided Clopper-Pearson upper bound of a rate seen ``k`` times in ``n`` trials (1.0 if n = 0).
 
@@ -349,13 +163,6 @@ def upper_bound(k: int, n: int, level: float = 0.95) -> float:
 
     return float(beta.ppf(level, k + 1, n - k))
 
-
-def direct_adjacent_pairs(robot: Robot) -> list[Pair]:
-    """Parent–child pairs of the link tree where both links have geometry (no link in between)."""
-    idx = _index(robot)
-    found = {ordered_pair(robot, c, p) for c, p in robot.link_parent.items()
-             if p is not None and c in idx and p in idx}
-    return _sort_pairs(robot, found)
 
 
 @dataclass(frozen=True)
@@ -806,13 +613,13 @@ def audit_pairs(robot: Robot, disabled: Mapping[Any, str] | Iterable[Sequence[st
     if samples < 1:
         raise InvalidValueError("samples", samples, "at least 1")
     items = disabled.items() if isinstance(disabled, Mapping) else ((p, "") for p in disabled)
-    idx = _index(robot)
+    idx = link_index(robot)
     reasons: dict[Pair, str] = {}
     for p, r in items:
         a, b = _two(p)
         if a in idx and b in idx and a != b:
             reasons.setdefault(ordered_pair(robot, a, b), str(r or ""))
-    reasons = {p: reasons[p] for p in _sort_pairs(robot, reasons)}
+    reasons = {p: reasons[p] for p in sort_pairs(robot, reasons)}
     pairs = list(reasons)
     hits = mesh_collisions(robot, pairs, robot.random_configurations(int(samples), seed=int(seed)),
                            progress=progress, desc=f"{robot.name} audit (meshes)") if pairs else np.zeros((0, 0))
@@ -823,110 +630,3 @@ def audit_pairs(robot: Robot, disabled: Mapping[Any, str] | Iterable[Sequence[st
     return result
 
 
-# -- what is known about shipped SRDFs ----------------------------------------------------------
-#: Audits of SRDF files, keyed by the SHA-256 of the file's bytes: {pair: collision rate} of the
-#: pairs the file switches off that collide on the meshes. Measured with
-#: ``elcaps pairs ROBOT --audit --audit-samples 20000`` (seed 1); see docs/pairs.md.
-KNOWN_UNSAFE_SRDF: dict[str, dict[str, Any]] = {
-    # example-robot-data's talos_data/srdf/talos.srdf (10,000 configurations, seed 1)
-    "0082d97735c07b5002e0a5095e855cebf1e40cc28cd73e56c5160c66b86c881d": {
-        "robot": "talos", "samples": 10_000, "seed": 1, "unsafe": [
-            ("torso_2_link", "base_link", 0.7642),
-            ("gripper_left_motor_double_link", "gripper_left_fingertip_2_link", 0.4644),
-            ("gripper_right_motor_double_link", "gripper_right_fingertip_2_link", 0.4591),
-            ("gripper_right_motor_double_link", "gripper_right_fingertip_1_link", 0.1692),
-            ("gripper_left_motor_double_link", "gripper_left_fingertip_1_link", 0.1686),
-            ("arm_right_5_link", "wrist_right_ft_link", 0.1186),
-            ("arm_left_5_link", "wrist_left_ft_link", 0.1139)]},
-    # example-robot-data's panda_description/srdf/panda.srdf (10,000 configurations, seed 1)
-    "9b2de971460f19c13bc8cc437b674581e83ac0f2d717b47abf69e158b5591f6e": {
-        "robot": "panda", "samples": 10_000, "seed": 1, "unsafe": [
-            ("panda_link5", "panda_hand", 0.0705),
-            ("panda_link5", "panda_link7", 0.0634)]},
-    # example-robot-data's ur_description/srdf/ur5.srdf (10,000 configurations, seed 1)
-    "795fac2b33de90b3e950c84b5b4105b80f5195924fc678e9a8c42e4430e8e76c": {
-        "robot": "ur5", "samples": 10_000, "seed": 1, "unsafe": [
-            ("forearm_link", "wrist_3_link", 0.0770),
-            ("forearm_link", "wrist_2_link", 0.0450),
-            ("base_link", "upper_arm_link", 0.0354)]},
-}
-
-
-def file_digest(path: str | Path) -> str:
-    """SHA-256 of a file's bytes (hex)."""
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-
-
-def known_unsafe_pairs(srdf_path: str | Path) -> dict[Pair, float]:
-    """{(a, b): rate} of the pairs an SRDF switches off that an earlier audit saw collide ({} if unknown)."""
-    try:
-        entry = KNOWN_UNSAFE_SRDF.get(file_digest(srdf_path))
-    except OSError:
-        return {}
-    if not entry:
-        return {}
-    return {(a, b): float(r) for a, b, r in entry["unsafe"]}
-
-
-def warn_if_unsafe(srdf_path: str | Path, stacklevel: int = 3, kept_active: bool = True) -> dict[Pair, float]:
-    """Warn (:class:`UnsafeSRDFWarning`) when an SRDF is known to switch off colliding pairs; return them.
-
-    ``kept_active``: the message says elcaps keeps those pairs active (the default policy of
-    :func:`default_pairs`); False: it says their collisions are missed (the SRDF was accepted).
-    """
-    bad = known_unsafe_pairs(srdf_path)
-    if bad:
-        entry = KNOWN_UNSAFE_SRDF[file_digest(srdf_path)]
-        names = ", ".join(f"{a}–{b} ({100 * r:.1f} %)" for (a, b), r in bad.items())
-        head = (f"{srdf_path} switches off {len(bad)} link pairs whose meshes collide (audit of {entry['samples']} "
-                f"configurations, seed {entry['seed']}): {names}; ")
-        if kept_active:
-            tail = ("elcaps keeps them active (default_pairs, fit, check --srdf, validate); pass accept_srdf=True "
-                    "/ --accept-srdf to switch them off as the SRDF says and miss their collisions.")
-        else:
-            tail = (f"the SRDF was accepted (accept_srdf), so their collisions are missed. Generate pairs with "
-                    f"`elcaps pairs {entry['robot']} --srdf-out FILE` instead.")
-        warnings.warn(head + tail, UnsafeSRDFWarning, stacklevel=stacklevel)
-    return bad
-
-
-def check_srdf(robot: Robot, srdf_path: str | Path | None = None, stacklevel: int = 3) -> dict[str, list[str]]:
-    """Compare an SRDF's names with the robot's; raise on another robot's SRDF, warn on unknown names.
-
-    - every ``<disable_collisions>`` link unknown to the URDF (and at least one entry): the SRDF
-      is another robot's — :class:`MalformedSRDFError`;
-    - some unknown links, or a ``<group_state>`` naming a joint the model lacks: a
-      :class:`SRDFNameWarning` naming what was ignored.
-    Links of the URDF without collision geometry are not unknown (such entries disable nothing).
-
-    Returns
-    -------
-    dict with ``unknown_links`` and ``unknown_joints`` (``"state: joint"``), sorted.
-    """
-    from .errors import MalformedSRDFError
-    from .robot.srdf import read_disabled_pairs, read_group_state_joints
-
-    path = srdf_path if srdf_path is not None else robot.srdf_path
-    if path is None:
-        return {"unknown_links": [], "unknown_joints": []}
-    entries = read_disabled_pairs(path)
-    known_links = set(robot.link_parent) | set(robot.links)
-    named = {link for pair in entries for link in pair}
-    unknown = sorted(named - known_links)
-    if entries and named and not named & known_links:
-        raise MalformedSRDFError(str(path), f"none of its {len(named)} link names is a link of {robot.name} "
-                                            f"(e.g. {unknown[0]}): an SRDF for another robot?")
-    joints = set(robot.model.names)
-    unknown_joints = sorted(f"{state}: {j}" for state, names in read_group_state_joints(path).items()
-                            for j in names if j not in joints)
-    if unknown or unknown_joints:
-        parts = []
-        if unknown:
-            parts.append(f"{len(unknown)} unknown links ({', '.join(unknown[:6])}{' …' if len(unknown) > 6 else ''}); "
-                         f"their <disable_collisions> entries were ignored")
-        if unknown_joints:
-            parts.append(f"group states with unknown joints ({', '.join(unknown_joints[:6])}"
-                         f"{' …' if len(unknown_joints) > 6 else ''}); those values were ignored")
-        warnings.warn(f"{path} does not match {robot.name}: " + "; ".join(parts), SRDFNameWarning,
-                      stacklevel=stacklevel)
-    return {"unknown_links": unknown, "unknown_joints": unknown_joints}

@@ -49,12 +49,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 def active_pairs(robot, body, args: argparse.Namespace) -> tuple[list[tuple[str, str]], str]:
     """The pairs ``check`` uses and where they come from, in words.
 
-    ``--srdf FILE`` given: the SRDF's matrix (``elcaps.collision_matrix.default_pairs``: every link pair minus
+    ``--srdf FILE`` given: the SRDF's matrix (``elcaps.robot.structure.default_pairs``: every link pair minus
     the adjacent, the rigid and the SRDF's ``<disable_collisions>``), whatever the model holds;
     otherwise the model's own pairs (those it was fitted with).
     """
     if args.srdf is not None:
-        from ..collision_matrix import default_pairs
+        from ..robot.structure import default_pairs
 
         pairs = default_pairs(robot)
         held = f"the model holds {len(body.pairs)}" if args.model else "the model was fitted with them"

@@ -84,7 +84,8 @@ def _default_config(robot, name: str | None):
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..collision_matrix import SHAPES_WARNING, compare_with_srdf, default_pairs, generate_pairs
+    from ..collision_matrix import SHAPES_WARNING, compare_with_srdf, generate_pairs
+    from ..robot.structure import default_pairs
 
     _check_flags(args)
     if args.srdf_out is not None:
@@ -142,7 +143,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _audit(args: argparse.Namespace, robot, matrix) -> int:
-    from ..collision_matrix import audit_pairs, srdf_disabled_pairs
+    from ..collision_matrix import audit_pairs
+    from ..robot.structure import srdf_disabled_pairs
 
     seed = args.audit_seed if args.audit_seed is not None else (args.seed + 1 if matrix is not None else 1)
     if matrix is None:

@@ -92,7 +92,7 @@ def _fallback_pairs(robot: Any) -> list[tuple[str, str]]:
 
 
 def default_pairs(robot: Any) -> list[tuple[str, str]]:
-    """``elcaps.collision_matrix.default_pairs(robot)`` when that module provides it, else :func:`_fallback_pairs`."""
+    """``elcaps.robot.structure.default_pairs(robot)`` when that module provides it, else :func:`_fallback_pairs`."""
     if importlib.util.find_spec("elcaps.collision_matrix") is not None:
         fn = getattr(importlib.import_module("elcaps.collision_matrix"), "default_pairs", None)
         if fn is not None:
@@ -177,7 +177,7 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
     margin : metres every shape is inflated by after fitting (``shape.inflated``).
     max_overshoot : metres a shape may stand outside its link's convex hull before the link is
         split into several shapes (at most ``max_shapes``); ``None`` keeps one shape per link.
-    pairs : the active link pairs; default ``elcaps.collision_matrix.default_pairs(robot)``.
+    pairs : the active link pairs; default ``elcaps.robot.structure.default_pairs(robot)``.
     progress : show a progress bar on stderr.
     max_shapes : the most shapes one link may get.
     keep_clear : configurations in which active pairs that are apart on the convex hulls must stay

@@ -17,6 +17,7 @@ shapes (:func:`paper_humanoid_body`).
 
 from __future__ import annotations
 
+import json
 import math
 import os
 from collections.abc import Mapping
@@ -29,6 +30,7 @@ import numpy as np
 from ..body import BodyModel, LinkShape
 from ..errors import InvalidValueError
 from ..geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Shape, Sphere
+from ..robot.files import PAIRS_FILE
 
 ROBOT_NAME = "paper-humanoid"
 URDF_NAME = "paper_humanoid.urdf"
@@ -419,7 +421,7 @@ def urdf_text(overrides: Mapping[str, float] | None = None, torso: str = "ellipt
 
 def write_robot_files(directory: str | os.PathLike, overrides: Mapping[str, float] | None = None,
                       torso: str = "elliptical") -> Path:
-    """Write the URDF, its STL meshes, both BodyModels and DIMENSIONS.md into ``directory``.
+    """Write the URDF, its STL meshes, both BodyModels, DIMENSIONS.md and pairs.json into ``directory``.
 
     The meshes are the ``torso`` variant's shapes (the elliptical torso by default). Returns the
     URDF path.
@@ -433,6 +435,9 @@ def write_robot_files(directory: str | os.PathLike, overrides: Mapping[str, floa
     for variant in TORSOS:
         paper_humanoid_body(variant, overrides).save(out / f"paper_humanoid_{variant}.json")
     (out / "DIMENSIONS.md").write_text(dimensions_markdown(overrides))
+    pairs = {"comment": "the paper's Table I likely pairs (elcaps.paper.humanoid.table_one_pairs)",
+             "pairs": [list(p) for p in table_one_pairs(likely_only=True)]}
+    (out / PAIRS_FILE).write_text(json.dumps(pairs, indent=1) + "\n")
     return urdf
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.metadata
 import importlib.resources
+import json
 import os
 import re
 import xml.etree.ElementTree as ET
@@ -55,6 +56,25 @@ def example_robot_data_robots() -> Path:
 def shipped_robots_dir() -> Path:
     """elcaps' own ``robots/`` folder (installed as the ``elcaps.robot_data`` package)."""
     return Path(str(importlib.resources.files("elcaps.robot_data")))
+
+
+#: The file in a shipped robot's folder that states its active pairs (the paper humanoid's Table I).
+PAIRS_FILE = "pairs.json"
+
+
+def shipped_pairs(name: str) -> list[tuple[str, str]] | None:
+    """The pair list a shipped robot's folder states (:data:`PAIRS_FILE`), else None.
+
+    Only robots of :data:`KNOWN_ROBOTS` shipped with elcaps (``robots/``) can have one; the paper
+    humanoid's is its Table I likely pairs, written by :func:`elcaps.paper.humanoid.write_robot_files`.
+    """
+    known = KNOWN_ROBOTS.get(name)
+    if known is None or not known.shipped:
+        return None
+    path = (shipped_robots_dir() / known.urdf).parent / PAIRS_FILE
+    if not path.is_file():
+        return None
+    return [(str(a), str(b)) for a, b in json.loads(path.read_text())["pairs"]]
 
 
 def known_robot_paths(name: str) -> tuple[Path, Path | None]:

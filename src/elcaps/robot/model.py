@@ -54,7 +54,7 @@ class Robot:
         Pinocchio frame index of every link in ``links``.
     accept_srdf : bool
         Follow the SRDF's ``<disable_collisions>`` exactly, known-colliding pairs included
-        (:func:`elcaps.collision_matrix.default_pairs`); default False: those pairs stay active.
+        (:func:`elcaps.robot.structure.default_pairs`); default False: those pairs stay active.
     """
 
     name: str
@@ -356,9 +356,9 @@ def load_robot(
     free_flyer : give the root a free-flyer joint; known robots default to what their
         example-robot-data loader does, URDF paths to False.
     accept_srdf : follow the SRDF's disabled pairs exactly, also those the shipped audit table
-        (``elcaps.collision_matrix.KNOWN_UNSAFE_SRDF``) saw collide on the meshes (default: they stay active).
+        (``elcaps.robot.srdf.KNOWN_UNSAFE_SRDF``) saw collide on the meshes (default: they stay active).
 
-    The SRDF is checked once the robot is built (``elcaps.collision_matrix.check_srdf``): another robot's
+    The SRDF is checked once the robot is built (``elcaps.robot.structure.check_srdf``): another robot's
     SRDF raises :class:`MalformedSRDFError`, unknown names give an ``SRDFNameWarning``, a
     known-unsafe file an ``UnsafeSRDFWarning``. When Pinocchio rejects the SRDF's group states
     (``loadReferenceConfigurations``), the file's disabled pairs are still used and an
@@ -425,7 +425,8 @@ def _load_srdf(robot: Robot, srdf_path: Path) -> None:
     """Check the SRDF against the robot (may raise), warn once if unsafe, load its reference states."""
     import warnings
 
-    from ..collision_matrix import SRDFNameWarning, srdf_checks
+    from .srdf import SRDFNameWarning
+    from .structure import srdf_checks
 
     srdf_checks(robot, srdf_path, stacklevel=4)  # MalformedSRDFError for a broken or foreign file
     try:

@@ -2,14 +2,19 @@
 
 from __future__ import annotations
 
+import hashlib
 import os
+import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 from xml.sax.saxutils import quoteattr
 
 from .._io import atomic_write_text
 from ..errors import InvalidValueError, MalformedSRDFError, RobotFileNotFoundError
+
+Pair = tuple[str, str]
 
 
 def read_disabled_pairs(srdf_path: str | os.PathLike) -> dict[tuple[str, str], str]:
@@ -111,3 +116,80 @@ def write_srdf(path: str | os.PathLike, robot_name: str, disabled: Mapping[tuple
     if not folder.is_dir():
         raise RobotFileNotFoundError(str(folder), "output folder")
     return atomic_write_text(path, text)
+
+
+class UnsafeSRDFWarning(UserWarning):
+    """An SRDF switches off link pairs whose meshes are known to collide (an audit found them)."""
+
+
+class SRDFNameWarning(UserWarning):
+    """An SRDF names links or joints the robot does not have; those entries were ignored."""
+
+
+# -- what is known about shipped SRDFs ----------------------------------------------------------
+#: Audits of SRDF files, keyed by the SHA-256 of the file's bytes: {pair: collision rate} of the
+#: pairs the file switches off that collide on the meshes. Measured with
+#: ``elcaps pairs ROBOT --audit --audit-samples 20000`` (seed 1); see docs/pairs.md.
+KNOWN_UNSAFE_SRDF: dict[str, dict[str, Any]] = {
+    # example-robot-data's talos_data/srdf/talos.srdf (10,000 configurations, seed 1)
+    "0082d97735c07b5002e0a5095e855cebf1e40cc28cd73e56c5160c66b86c881d": {
+        "robot": "talos", "samples": 10_000, "seed": 1, "unsafe": [
+            ("torso_2_link", "base_link", 0.7642),
+            ("gripper_left_motor_double_link", "gripper_left_fingertip_2_link", 0.4644),
+            ("gripper_right_motor_double_link", "gripper_right_fingertip_2_link", 0.4591),
+            ("gripper_right_motor_double_link", "gripper_right_fingertip_1_link", 0.1692),
+            ("gripper_left_motor_double_link", "gripper_left_fingertip_1_link", 0.1686),
+            ("arm_right_5_link", "wrist_right_ft_link", 0.1186),
+            ("arm_left_5_link", "wrist_left_ft_link", 0.1139)]},
+    # example-robot-data's panda_description/srdf/panda.srdf (10,000 configurations, seed 1)
+    "9b2de971460f19c13bc8cc437b674581e83ac0f2d717b47abf69e158b5591f6e": {
+        "robot": "panda", "samples": 10_000, "seed": 1, "unsafe": [
+            ("panda_link5", "panda_hand", 0.0705),
+            ("panda_link5", "panda_link7", 0.0634)]},
+    # example-robot-data's ur_description/srdf/ur5.srdf (10,000 configurations, seed 1)
+    "795fac2b33de90b3e950c84b5b4105b80f5195924fc678e9a8c42e4430e8e76c": {
+        "robot": "ur5", "samples": 10_000, "seed": 1, "unsafe": [
+            ("forearm_link", "wrist_3_link", 0.0770),
+            ("forearm_link", "wrist_2_link", 0.0450),
+            ("base_link", "upper_arm_link", 0.0354)]},
+}
+
+
+def file_digest(path: str | Path) -> str:
+    """SHA-256 of a file's bytes (hex)."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def known_unsafe_pairs(srdf_path: str | Path) -> dict[Pair, float]:
+    """{(a, b): rate} of the pairs an SRDF switches off that an earlier audit saw collide ({} if unknown)."""
+    try:
+        entry = KNOWN_UNSAFE_SRDF.get(file_digest(srdf_path))
+    except OSError:
+        return {}
+    if not entry:
+        return {}
+    return {(a, b): float(r) for a, b, r in entry["unsafe"]}
+
+
+def warn_if_unsafe(srdf_path: str | Path, stacklevel: int = 3, kept_active: bool = True) -> dict[Pair, float]:
+    """Warn (:class:`UnsafeSRDFWarning`) when an SRDF is known to switch off colliding pairs; return them.
+
+    ``kept_active``: the message says elcaps keeps those pairs active (the default policy of
+    :func:`default_pairs`); False: it says their collisions are missed (the SRDF was accepted).
+    """
+    bad = known_unsafe_pairs(srdf_path)
+    if bad:
+        entry = KNOWN_UNSAFE_SRDF[file_digest(srdf_path)]
+        names = ", ".join(f"{a}–{b} ({100 * r:.1f} %)" for (a, b), r in bad.items())
+        head = (f"{srdf_path} switches off {len(bad)} link pairs whose meshes collide (audit of {entry['samples']} "
+                f"configurations, seed {entry['seed']}): {names}; ")
+        if kept_active:
+            tail = ("elcaps keeps them active (default_pairs, fit, check --srdf, validate); pass accept_srdf=True "
+                    "/ --accept-srdf to switch them off as the SRDF says and miss their collisions.")
+        else:
+            tail = (f"the SRDF was accepted (accept_srdf), so their collisions are missed. Generate pairs with "
+                    f"`elcaps pairs {entry['robot']} --srdf-out FILE` instead.")
+        warnings.warn(head + tail, UnsafeSRDFWarning, stacklevel=stacklevel)
+    return bad
+
+

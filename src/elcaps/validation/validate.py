@@ -364,7 +364,7 @@ def switched_off_collisions(robot: Robot, active: list[tuple[str, str]], Q: np.n
     (SwitchedOffPairs, (N,) bool)
         The counts, and per configuration whether a non-by-design switched-off pair collides.
     """
-    from ..collision_matrix import all_pairs, direct_adjacent_pairs, rigid_pairs
+    from ..robot.structure import all_pairs, direct_adjacent_pairs, rigid_pairs
 
     on = {frozenset(p) for p in active}
     off = [p for p in all_pairs(robot) if frozenset(p) not in on]

@@ -1,0 +1,257 @@
+"""Structural pair rules: which link pairs a robot's link tree, its joints and its SRDF rule out.
+
+Every pair is a tuple ``(a, b)`` of two links of ``robot.links`` with ``a`` before ``b`` in that
+order, and pair lists are sorted by ``(index(a), index(b))``. These rules need no sampling; the
+sampled matrix with MoveIt's reasons is :mod:`elcaps.collision_matrix`.
+"""
+
+from __future__ import annotations
+
+import warnings
+import weakref
+from collections.abc import Iterable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..errors import InvalidValueError, MalformedSRDFError, UnknownLinkError
+from .files import shipped_pairs
+from .srdf import (
+    Pair,
+    SRDFNameWarning,
+    known_unsafe_pairs,
+    read_disabled_pairs,
+    read_group_state_joints,
+    warn_if_unsafe,
+)
+
+if TYPE_CHECKING:
+    from .model import Robot
+
+
+
+# -- the link tree ------------------------------------------------------------------------------
+def link_index(robot: Robot) -> dict[str, int]:
+    return {link: i for i, link in enumerate(robot.links)}
+
+
+def ordered_pair(robot: Robot, a: str, b: str) -> Pair:
+    """``(a, b)`` ordered by ``robot.links``; raises :class:`UnknownLinkError` or InvalidValueError."""
+    idx = link_index(robot)
+    for link in (a, b):
+        if link not in idx:
+            raise UnknownLinkError(link, robot.links)
+    if a == b:
+        raise InvalidValueError("pair", (a, b), "two different links")
+    return (a, b) if idx[a] < idx[b] else (b, a)
+
+
+def sort_pairs(robot: Robot, pairs: Iterable[Pair]) -> list[Pair]:
+    idx = link_index(robot)
+    return sorted(pairs, key=lambda p: (idx[p[0]], idx[p[1]]))
+
+
+def all_pairs(robot: Robot) -> list[Pair]:
+    """Every pair of links with collision geometry, ``len(links)·(len(links)−1)/2`` of them."""
+    links = robot.links
+    return [(links[i], links[j]) for i in range(len(links)) for j in range(i + 1, len(links))]
+
+
+def adjacent_pairs(robot: Robot) -> list[Pair]:
+    """Pairs of links next to each other in the link tree, links without geometry collapsed.
+
+    Two links with geometry are adjacent when the tree path between them passes only through
+    links without geometry (MoveIt's rule: the neighbours of a link without geometry are made
+    adjacent to each other). So a child is adjacent to ``robot.parent_with_geometry(child)``,
+    and two children that meet at a geometry-less link are adjacent to each other too.
+    """
+    has_geom = set(robot.links)
+    neighbours: dict[str, set[str]] = {link: set() for link in robot.link_parent}
+    for child, parent in robot.link_parent.items():
+        if parent is not None:
+            neighbours.setdefault(parent, set()).add(child)
+            neighbours[child].add(parent)
+    found: set[Pair] = set()
+    for start in robot.links:
+        stack = list(neighbours.get(start, ()))
+        seen = {start}
+        while stack:
+            link = stack.pop()
+            if link in seen:
+                continue
+            seen.add(link)
+            if link in has_geom:
+                found.add(ordered_pair(robot, start, link))
+            else:
+                stack.extend(neighbours.get(link, ()))
+    return sort_pairs(robot, found)
+
+
+def rigid_pairs(robot: Robot) -> list[Pair]:
+    """Pairs whose two links move with the same Pinocchio joint (constant relative pose)."""
+    joint = {link: robot.model.frames[robot.frame_ids[link]].parentJoint for link in robot.links}
+    return [(a, b) for a, b in all_pairs(robot) if joint[a] == joint[b]]
+
+
+def srdf_disabled_pairs(robot: Robot, srdf_path: str | None = None) -> dict[Pair, str]:
+    """The robot's SRDF ``<disable_collisions>`` pairs among ``robot.links`` -> reason.
+
+    Entries naming a link without collision geometry are left out (they disable nothing).
+    ``srdf_path`` defaults to ``robot.srdf_path``; no SRDF gives ``{}``. The SRDF's names are
+    checked (:func:`check_srdf`) and a known-unsafe file warned about (:func:`warn_if_unsafe`),
+    once per robot and file.
+    """
+    path = srdf_path if srdf_path is not None else robot.srdf_path
+    if path is None:
+        return {}
+    srdf_checks(robot, path, stacklevel=5)
+    idx = link_index(robot)
+    out: dict[Pair, str] = {}
+    for (a, b), reason in read_disabled_pairs(path).items():
+        if a in idx and b in idx and a != b:
+            out[ordered_pair(robot, a, b)] = reason
+    return {p: out[p] for p in sort_pairs(robot, out)}
+
+
+_CHECKED: weakref.WeakKeyDictionary[Any, set[str]] = weakref.WeakKeyDictionary()
+
+
+def srdf_checks(robot: Robot, srdf_path: str | Path | None = None, stacklevel: int = 4) -> dict[Pair, float]:
+    """:func:`check_srdf` and :func:`warn_if_unsafe` for ``robot`` and an SRDF, once per (robot, file).
+
+    :func:`elcaps.robot.model.load_robot` calls it, so a known-unsafe SRDF warns once at load and not
+    again at every :func:`default_pairs`. Returns the known-unsafe pairs ({} if none or unknown).
+    """
+    path = srdf_path if srdf_path is not None else robot.srdf_path
+    if path is None:
+        return {}
+    key = str(Path(path).resolve())
+    done = _CHECKED.setdefault(robot, set())
+    if key in done:
+        return known_unsafe_pairs(path)
+    check_srdf(robot, path, stacklevel=stacklevel + 1)
+    done.add(key)
+    return warn_if_unsafe(path, stacklevel=stacklevel + 1, kept_active=not getattr(robot, "accept_srdf", False))
+
+
+def srdf_unsafe_pairs(robot: Robot, srdf_path: str | Path | None = None) -> list[Pair]:
+    """The pairs an SRDF switches off that the shipped audit table (:data:`KNOWN_UNSAFE_SRDF`) saw collide.
+
+    Only pairs of two links of ``robot.links``, ordered and sorted; [] for an SRDF not in the table.
+    """
+    path = srdf_path if srdf_path is not None else robot.srdf_path
+    if path is None:
+        return []
+    idx = link_index(robot)
+    found = {ordered_pair(robot, a, b) for a, b in known_unsafe_pairs(path) if a in idx and b in idx and a != b}
+    return sort_pairs(robot, found)
+
+
+def _table_one(robot: Robot) -> list[Pair] | None:
+    """The pair list a shipped robot's folder states (``pairs.json``: the paper humanoid's Table I), if any."""
+    pairs = shipped_pairs(robot.name)
+    if pairs is None:
+        return None
+    idx = link_index(robot)
+    if all(a in idx and b in idx for a, b in pairs):
+        return sort_pairs(robot, {ordered_pair(robot, a, b) for a, b in pairs})
+    return pairs
+
+
+def default_pairs(robot: Robot, accept_srdf: bool | None = None) -> list[Pair]:
+    """The active pairs a model gets when it is fitted (cheap: no sampling).
+
+    - the paper's humanoid: the paper's Table I likely pairs (``robots/paper_humanoid/pairs.json``);
+    - every robot: all pairs minus the ``Adjacent`` and the rigid (same-joint) ones;
+    - a robot with an SRDF: minus its ``<disable_collisions>`` too, **except** the pairs that the
+      shipped audit table (:data:`KNOWN_UNSAFE_SRDF`) saw collide on the meshes: those stay active
+      (whichever rule would switch them off; an :class:`UnsafeSRDFWarning` says so once), unless
+      ``accept_srdf``. An SRDF that leaves adjacent pairs on (kinova's: ``link_base``–``link_1``,
+      whose meshes touch in every configuration) still gets them off.
+
+    Parameters
+    ----------
+    robot : the robot.
+    accept_srdf : follow the SRDF exactly (switch off its known-colliding pairs too, as Pinocchio's
+        ``removeCollisionPairs`` does: 887 pairs for Talos). Default ``robot.accept_srdf``
+        (``load_robot(..., accept_srdf=True)``, CLI ``--accept-srdf``), else False.
+
+    Returns
+    -------
+    list[(a, b)] in ``robot.links`` order.
+    """
+    table = _table_one(robot)
+    if table is not None:
+        return table
+    if accept_srdf is None:
+        accept_srdf = bool(getattr(robot, "accept_srdf", False))
+    off = set(rigid_pairs(robot)) | set(adjacent_pairs(robot))
+    if robot.srdf_path is not None:
+        off |= set(srdf_disabled_pairs(robot))
+        if not accept_srdf:
+            off -= set(srdf_unsafe_pairs(robot))
+    return [p for p in all_pairs(robot) if p not in off]
+
+
+def default_configuration(robot: Robot) -> np.ndarray:
+    """(nq,) the neutral configuration moved into the joint limits (MoveIt's default state).
+
+    Each coordinate of ``robot.neutral()`` outside its finite limits becomes the middle of the
+    limits (MoveIt's rule for a joint whose zero is out of bounds, e.g. Panda's joint 4);
+    quaternion and unbounded coordinates are kept.
+    """
+    q = robot.neutral().copy()
+    lo, hi = robot.lower, robot.upper
+    out = np.isfinite(lo) & np.isfinite(hi) & ((q < lo) | (q > hi))
+    q[out] = 0.5 * (lo[out] + hi[out])
+    return q
+
+
+
+def direct_adjacent_pairs(robot: Robot) -> list[Pair]:
+    """Parent–child pairs of the link tree where both links have geometry (no link in between)."""
+    idx = link_index(robot)
+    found = {ordered_pair(robot, c, p) for c, p in robot.link_parent.items()
+             if p is not None and c in idx and p in idx}
+    return sort_pairs(robot, found)
+
+
+
+def check_srdf(robot: Robot, srdf_path: str | Path | None = None, stacklevel: int = 3) -> dict[str, list[str]]:
+    """Compare an SRDF's names with the robot's; raise on another robot's SRDF, warn on unknown names.
+
+    - every ``<disable_collisions>`` link unknown to the URDF (and at least one entry): the SRDF
+      is another robot's — :class:`MalformedSRDFError`;
+    - some unknown links, or a ``<group_state>`` naming a joint the model lacks: a
+      :class:`SRDFNameWarning` naming what was ignored.
+    Links of the URDF without collision geometry are not unknown (such entries disable nothing).
+
+    Returns
+    -------
+    dict with ``unknown_links`` and ``unknown_joints`` (``"state: joint"``), sorted.
+    """
+    path = srdf_path if srdf_path is not None else robot.srdf_path
+    if path is None:
+        return {"unknown_links": [], "unknown_joints": []}
+    entries = read_disabled_pairs(path)
+    known_links = set(robot.link_parent) | set(robot.links)
+    named = {link for pair in entries for link in pair}
+    unknown = sorted(named - known_links)
+    if entries and named and not named & known_links:
+        raise MalformedSRDFError(str(path), f"none of its {len(named)} link names is a link of {robot.name} "
+                                            f"(e.g. {unknown[0]}): an SRDF for another robot?")
+    joints = set(robot.model.names)
+    unknown_joints = sorted(f"{state}: {j}" for state, names in read_group_state_joints(path).items()
+                            for j in names if j not in joints)
+    if unknown or unknown_joints:
+        parts = []
+        if unknown:
+            parts.append(f"{len(unknown)} unknown links ({', '.join(unknown[:6])}{' …' if len(unknown) > 6 else ''}); "
+                         f"their <disable_collisions> entries were ignored")
+        if unknown_joints:
+            parts.append(f"group states with unknown joints ({', '.join(unknown_joints[:6])}"
+                         f"{' …' if len(unknown_joints) > 6 else ''}); those values were ignored")
+        warnings.warn(f"{path} does not match {robot.name}: " + "; ".join(parts), SRDFNameWarning,
+                      stacklevel=stacklevel)
+    return {"unknown_links": unknown, "unknown_joints": unknown_joints}

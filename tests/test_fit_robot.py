@@ -12,9 +12,9 @@ from scipy.spatial import ConvexHull
 from elcaps.body import BodyModel
 from elcaps.errors import InvalidValueError, UnknownLinkError
 from elcaps.fitting import fit
-from elcaps.fitting.fit import _fallback_pairs, default_pairs
 from elcaps.geometry.shapes import Shape
 from elcaps.robot.model import load_robot
+from elcaps.robot.structure import default_pairs
 from elcaps.tools.bench import coal_pair_distances
 
 
@@ -143,28 +143,6 @@ def test_given_pairs_are_kept(ur5):
 def test_bad_arguments(ur5, kwargs, error):
     with pytest.raises(error):
         fit(ur5, **kwargs)
-
-
-def test_fallback_pairs_rules(talos):
-    """Without ``elcaps.collision_matrix``: all pairs minus the SRDF's disabled ones minus parent/child."""
-    import xml.etree.ElementTree as ET
-
-    pairs = _fallback_pairs(talos)
-    disabled = {frozenset((e.get("link1"), e.get("link2")))
-                for e in ET.parse(talos.srdf_path).getroot().iter("disable_collisions")}
-    n = len(talos.links)
-    kept = {frozenset(p) for p in pairs}
-    assert not kept & disabled
-    for link in talos.links:
-        parent = talos.parent_with_geometry(link)
-        if parent is not None:
-            assert frozenset((link, parent)) not in kept
-    off = {frozenset((a, b)) for i, a in enumerate(talos.links) for b in talos.links[i + 1:]} - kept
-    adjacent = {frozenset((l, talos.parent_with_geometry(l))) for l in talos.links
-                if talos.parent_with_geometry(l) is not None}
-    assert off == (disabled | adjacent) & {frozenset((a, b)) for i, a in enumerate(talos.links)
-                                          for b in talos.links[i + 1:]}
-    assert len(pairs) + len(off) == n * (n - 1) // 2
 
 
 # -- pair-aware refinement (sampled clearance half-spaces) ---------------------------------------

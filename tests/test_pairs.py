@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 
@@ -138,7 +137,6 @@ def test_default_pairs_with_fixture_srdf(data_dir, fixture_robot, tmp_path):
     assert set(default_pairs(with_srdf)) == pinocchio_link_pairs(with_srdf, srdf) - set(adjacent_pairs(robot))
 
 
-@pytest.mark.skipif(importlib.util.find_spec("elcaps.paper.humanoid") is None, reason="paper humanoid not built")
 def test_default_pairs_of_paper_humanoid_are_table_one(load_cached):
     from elcaps.paper import humanoid as paper_humanoid
 
@@ -380,19 +378,6 @@ def test_cli_text_and_bad_input(data_dir, capsys):
 
 
 # -- the fitted-shapes oracle -------------------------------------------------------------------
-def _have_shapes() -> bool:
-    try:
-        from elcaps.check.checker import Checker  # noqa: F401
-        from elcaps.fitting import fit  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
-_HAVE_SHAPES = _have_shapes()
-
-
-@pytest.mark.skipif(not _HAVE_SHAPES, reason="checker / fitting not built yet")
 @pytest.mark.parametrize("name", ["tree", "gap", "panda"])
 def test_shapes_oracle_is_conservative(fixture_robot, load_cached, name):
     """Shapes enclose the meshes: every mesh collision is a shape collision, so rates can only grow."""
@@ -408,7 +393,6 @@ def test_shapes_oracle_is_conservative(fixture_robot, load_cached, name):
     assert np.isclose(sum(shapes.reasons.values()) + len(shapes.active), meshes.n_pairs)
 
 
-@pytest.mark.skipif(not _HAVE_SHAPES, reason="checker / fitting not built yet")
 def test_shapes_oracle_with_given_body(fixture_robot):
     from elcaps.fitting import fit
 
@@ -425,7 +409,6 @@ def test_shapes_oracle_with_given_body(fixture_robot):
         generate_pairs(robot, body=partial, samples=10, oracle="shapes", progress=False)
 
 
-@pytest.mark.skipif(not _HAVE_SHAPES, reason="checker / fitting not built yet")
 def test_cli_default_oracle_is_meshes_and_shapes_warns(data_dir, capsys):
     from elcaps.cli.main import main
 

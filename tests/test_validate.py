@@ -239,27 +239,6 @@ def test_bad_arguments(panda):
 
 
 # -- the real pipeline: fitter + compiled checker, through the CLI ---------------------------------
-def _has_pipeline() -> bool:
-    try:
-        import elcaps.check.checker  # noqa: F401
-        from elcaps.fitting import fit  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
-pipeline = pytest.mark.skipif(not _has_pipeline(), reason="fitter / checker not available")
-
-
-def _has_checker() -> bool:
-    try:
-        import elcaps.check.checker  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
-@pytest.mark.skipif(not _has_checker(), reason="checker not available")
 def test_checker_distances_match_stand_in(panda):
     from elcaps.validation.validate import checker_distances
 
@@ -278,7 +257,6 @@ def _scaled(shape, s: float):
     return EllipticalCapsule(shape.center, shape.rotation, shape.a * s, shape.b * s, shape.c * s, shape.length)
 
 
-@pipeline
 @pytest.mark.parametrize("robot", ["ur5", "panda"])
 def test_cli_fitted_model_passes_and_shrunken_fails(robot, tmp_path, capsys):
     from elcaps.cli.main import main
@@ -307,7 +285,6 @@ def test_cli_fitted_model_passes_and_shrunken_fails(robot, tmp_path, capsys):
     assert (tmp_path / "rep" / "validation.md").is_file()
 
 
-@pipeline
 def test_cli_auto_fit_json_keys(capsys):
     from elcaps.cli.main import main
 
@@ -330,7 +307,6 @@ def test_cli_bad_input_exit_2(tmp_path, capsys):
     capsys.readouterr()
 
 
-@pipeline
 @pytest.mark.slow
 def test_paper_humanoid_auto_fit_has_no_false_negative_and_fewer_false_positives():
     from elcaps.robot.model import load_robot

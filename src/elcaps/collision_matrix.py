@@ -127,10 +127,7 @@ def shape_collisions(robot: Robot, body: BodyModel | None, pairs: Sequence[Pair]
 
 def _signs(checker: Any, q: np.ndarray) -> np.ndarray:
     """(N, P) distances, clipped just above 0 where the checker can skip far pairs (``cutoff``)."""
-    try:
-        return np.asarray(checker.distances(q, cutoff=_CUTOFF))
-    except TypeError:  # a checker without the cutoff option
-        return np.asarray(checker.distances(q))
+    return np.asarray(checker.distances(q, cutoff=_CUTOFF))
 
 
 _CUTOFF = 1e-9  # metres: only the sign of a distance matters here

@@ -5,14 +5,13 @@
 with the shape's exact inside test); a link may get several shapes whose union covers its hull.
 """
 
-from .fit import DEFAULT_MAX_OVERSHOOT, default_pairs, fit, fit_link
+from .fit import DEFAULT_MAX_OVERSHOOT, fit, fit_link
 from .multi import fit_link_shapes
 from .single import fit_kinds, fit_shape
 from .verify import enclose, overshoot
 
 __all__ = [
     "DEFAULT_MAX_OVERSHOOT",
-    "default_pairs",
     "enclose",
     "fit",
     "fit_kinds",

@@ -26,7 +26,7 @@ from ._kernels import (
     nelder_mead,
     rotvec_matrix,
 )
-from .prepare import PointSet, prepare_points
+from .prepare import PointSet
 from .sphere import min_circle
 
 N_DIRECTIONS = 48
@@ -111,13 +111,3 @@ def capsule_search(ps: PointSet, planes: np.ndarray | None = None, n_directions:
     return _capsule_from_x(ps, rot1, x1, pl)
 
 
-def fit_capsule(points: np.ndarray, planes: np.ndarray | None = None) -> Capsule:
-    """The least-volume circular capsule found enclosing ``points`` (K, 3) (K ≥ 1).
-
-    Enclosure of every input point is exact (verified and, if needed, the radius is grown).
-    ``planes`` (P, 4): half-spaces ``n·x ≤ o`` the capsule should stay in where it can.
-    """
-    from .verify import enclose
-
-    ps = prepare_points(points)
-    return enclose(capsule_search(ps, planes), ps.points)

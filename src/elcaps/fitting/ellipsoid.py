@@ -12,7 +12,7 @@ import numpy as np
 from numba import njit
 
 from ..geometry.shapes import Ellipsoid
-from .prepare import PointSet, prepare_points
+from .prepare import PointSet
 
 
 @njit(cache=True)
@@ -108,9 +108,3 @@ def ellipsoid_search(ps: PointSet, tol: float = 1e-4) -> Ellipsoid:
     return Ellipsoid(center, rot, np.maximum(radii, ps.tiny))
 
 
-def fit_ellipsoid(points: np.ndarray, tol: float = 1e-4) -> Ellipsoid:
-    """The minimum-volume ellipsoid enclosing every point of ``points`` (K, 3) (K ≥ 1); exact enclosure."""
-    from .verify import enclose
-
-    ps = prepare_points(points)
-    return enclose(ellipsoid_search(ps, tol), ps.points)

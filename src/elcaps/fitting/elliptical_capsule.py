@@ -19,9 +19,9 @@ import numpy as np
 
 from ..geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule
 from ._kernels import KIND_ELLIPTICAL, ecaps_solve, frame_from_axis, nelder_mead, rotvec_matrix
-from .capsule import capsule_search, principal_axes
+from .capsule import principal_axes
 from .ellipsoid import mvee
-from .prepare import PointSet, prepare_points
+from .prepare import PointSet
 
 N_STARTS = 2
 _STEP = np.array([0.12, 0.12, 0.2, 0.04, 0.04, 0.08, 0.08])
@@ -119,15 +119,3 @@ def ecaps_search(ps: PointSet, capsule: Capsule | None = None, ellipsoid: Ellips
     return _shape_from_x(ps, rot1, c0, x1, pl)
 
 
-def fit_elliptical_capsule(points: np.ndarray, planes: np.ndarray | None = None) -> EllipticalCapsule:
-    """The least-volume elliptical capsule found enclosing ``points`` (K, 3) (K ≥ 1); exact enclosure.
-
-    ``planes`` (P, 4): half-spaces ``n·x ≤ o`` it should stay in where it can.
-    """
-    from .ellipsoid import ellipsoid_search
-    from .verify import enclose
-
-    ps = prepare_points(points)
-    cap = enclose(capsule_search(ps, planes), ps.points)
-    ell = enclose(ellipsoid_search(ps), ps.points)
-    return enclose(ecaps_search(ps, cap, ell, planes), ps.points)

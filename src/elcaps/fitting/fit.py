@@ -2,14 +2,10 @@
 
 from __future__ import annotations
 
-import importlib
-import importlib.util
 import math
 import os
-import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from itertools import combinations
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +14,7 @@ import numpy as np
 from ..body import BodyModel, LinkShape
 from ..errors import InvalidValueError, UnknownLinkError
 from ..geometry.shapes import Shape, shape_from_dict
+from ..robot.structure import default_pairs
 from .clearance import clearance_planes, reference_configurations
 from .multi import MAX_SHAPES, certify_union, fit_link_shapes
 from .refine import REFERENCE_WEIGHT, merge_raw, reduce_planes, sampled_planes
@@ -76,28 +73,6 @@ def link_modes(robot: Any, shapes: str | Mapping[str, str]) -> dict[str, str]:
         return out
     mode = _check_mode(shapes)
     return dict.fromkeys(robot.links, mode)
-
-
-def _fallback_pairs(robot: Any) -> list[tuple[str, str]]:
-    """All link pairs minus the SRDF's disabled ones minus parent/child pairs (no ``elcaps.collision_matrix``)."""
-    disabled: set[frozenset[str]] = set()
-    if getattr(robot, "srdf_path", None):
-        for elem in ET.parse(robot.srdf_path).getroot().iter("disable_collisions"):
-            disabled.add(frozenset((elem.get("link1"), elem.get("link2"))))
-    for link in robot.links:
-        parent = robot.parent_with_geometry(link)
-        if parent is not None:
-            disabled.add(frozenset((link, parent)))
-    return [(a, b) for a, b in combinations(robot.links, 2) if frozenset((a, b)) not in disabled]
-
-
-def default_pairs(robot: Any) -> list[tuple[str, str]]:
-    """``elcaps.robot.structure.default_pairs(robot)`` when that module provides it, else :func:`_fallback_pairs`."""
-    if importlib.util.find_spec("elcaps.collision_matrix") is not None:
-        fn = getattr(importlib.import_module("elcaps.collision_matrix"), "default_pairs", None)
-        if fn is not None:
-            return [tuple(p) for p in fn(robot)]
-    return _fallback_pairs(robot)
 
 
 def _check_pairs(robot: Any, pairs: Sequence[Sequence[str]]) -> list[tuple[str, str]]:

@@ -49,10 +49,6 @@ class PointSet:
         """Normalised point(s) (..., 3) -> world."""
         return self.offset + self.scale * np.asarray(x)
 
-    def to_local(self, x: np.ndarray) -> np.ndarray:
-        """World point(s) (..., 3) -> normalised."""
-        return (np.asarray(x) - self.offset) / self.scale
-
     def planes(self, planes: np.ndarray | None) -> np.ndarray:
         """World half-spaces ``n·x ≤ o`` (P, 4) (unit ``n``) -> the same in normalised coordinates."""
         if planes is None or len(planes) == 0:

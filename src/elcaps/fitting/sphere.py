@@ -6,7 +6,7 @@ import numpy as np
 from numba import njit
 
 from ..geometry.shapes import Sphere
-from .prepare import PointSet, prepare_points
+from .prepare import PointSet
 
 _REL = 1e-12
 
@@ -172,16 +172,6 @@ def _shuffled(points: np.ndarray, seed: int = 0) -> np.ndarray:
     return np.ascontiguousarray(points[rng.permutation(len(points))])
 
 
-def min_enclosing_ball(points: np.ndarray) -> tuple[np.ndarray, float]:
-    """Exact minimum enclosing ball of ``points`` (K, 3): (center (3,), radius)."""
-    return min_ball(_shuffled(np.asarray(points, dtype=np.float64)))
-
-
-def min_enclosing_circle(points: np.ndarray) -> tuple[np.ndarray, float]:
-    """Exact minimum enclosing circle of ``points`` (K, 2): (center (2,), radius)."""
-    return min_circle(_shuffled(np.asarray(points, dtype=np.float64)))
-
-
 def sphere_search(ps: PointSet) -> Sphere:
     """Minimum enclosing sphere of a prepared point set (world frame), radius reaching every input point."""
     c, _ = min_ball(ps.hull)
@@ -190,12 +180,3 @@ def sphere_search(ps: PointSet) -> Sphere:
     return Sphere(center, max(radius, ps.tiny))
 
 
-def fit_sphere(points: np.ndarray) -> Sphere:
-    """The minimum enclosing sphere of ``points`` (K, 3) (K ≥ 1), computed on the convex hull.
-
-    Enclosure of every input point is exact (verified).
-    """
-    from .verify import enclose
-
-    ps = prepare_points(points)
-    return enclose(sphere_search(ps), ps.points)

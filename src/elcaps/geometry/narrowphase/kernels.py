@@ -217,22 +217,6 @@ def capsule_capsule_value(pa, pb) -> float:
     return math.sqrt(ex * ex + ey * ey + ez * ez) - pa[12] - pb[12]
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def sphere_sphere_value(pa, pb) -> float:
-    ex, ey, ez = pa[0] - pb[0], pa[1] - pb[1], pa[2] - pb[2]
-    return math.sqrt(ex * ex + ey * ey + ez * ez) - pa[12] - pb[12]
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def sphere_capsule_value(ps, pc) -> float:
-    h = pc[15]
-    qx, qy, qz = pc[0] - h * pc[5], pc[1] - h * pc[8], pc[2] - h * pc[11]
-    dx, dy, dz = 2.0 * h * pc[5], 2.0 * h * pc[8], 2.0 * h * pc[11]
-    t = point_segment_param(ps[0], ps[1], ps[2], qx, qy, qz, dx, dy, dz)
-    ex, ey, ez = ps[0] - qx - t * dx, ps[1] - qy - t * dy, ps[2] - qz - t * dz
-    return math.sqrt(ex * ex + ey * ey + ez * ez) - ps[12] - pc[12]
-
-
 @njit(cache=True, error_model="numpy")
 def _value_general(kind_a, ta, kind_b, tb, newton_failed=False) -> float:
     # takes tuples, not arrays: an array argument here would cost the inlined closed forms

@@ -97,16 +97,6 @@ def segment_segment_params(p0x, p0y, p0z, d1x, d1y, d1z, q0x, q0y, q0z, d2x, d2y
                                a, e, inverse_len2(a), inverse_len2(e))
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def segment_segment_dist2(p0x, p0y, p0z, d1x, d1y, d1z, q0x, q0y, q0z, d2x, d2y, d2z) -> float:
-    """Squared distance between segments ``p0 + s d1`` and ``q0 + t d2`` (s, t in [0, 1])."""
-    s, t = segment_segment_params(p0x, p0y, p0z, d1x, d1y, d1z, q0x, q0y, q0z, d2x, d2y, d2z)
-    ex = p0x + s * d1x - q0x - t * d2x
-    ey = p0y + s * d1y - q0y - t * d2y
-    ez = p0z + s * d1z - q0z - t * d2z
-    return ex * ex + ey * ey + ez * ez
-
-
 @njit(cache=True, error_model="numpy")
 def any_perpendicular(ux, uy, uz):
     """A unit vector perpendicular to ``u`` (any non-zero ``u``; (1, 0, 0) for ``u = 0``)."""

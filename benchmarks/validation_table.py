@@ -54,7 +54,7 @@ def main(argv=None) -> int:
     parser.add_argument("--json-out", type=Path, default=None, help="write every run's JSON here")
     args = parser.parse_args(argv)
 
-    from elcaps.cli.common import to_jsonable
+    from elcaps._io import to_jsonable
     from elcaps.validation.validate import validate
 
     header = ("| robot | pairs | fit | false negatives | enclosure | false positives | FP rate | "

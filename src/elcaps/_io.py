@@ -1,12 +1,16 @@
-"""Atomic file writes: nothing half-written is ever left on disk."""
+"""Output helpers of the library: atomic file writes (nothing half-written is ever left on disk) and JSON conversion."""
 
 from __future__ import annotations
 
 import errno
+import math
 import os
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 from .errors import ElcapsError
 
@@ -72,3 +76,21 @@ def atomic_write_text(target: str | os.PathLike, text: str) -> Path:
             fh.write(text)
 
     return atomic_write(target, write)
+
+
+def to_jsonable(obj: Any) -> Any:
+    """``obj`` with numpy values turned into JSON types (NaN and inf as None)."""
+    if isinstance(obj, np.ndarray):
+        return to_jsonable(obj.tolist())
+    if isinstance(obj, (np.floating, float)):
+        v = float(obj)
+        return v if math.isfinite(v) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    if isinstance(obj, dict):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [to_jsonable(v) for v in obj]
+    return obj

@@ -11,13 +11,13 @@ neutral configuration is ``Default``, one that does not can never collide.
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ._progress import check_count, progress_bar
 from .errors import InvalidValueError
 from .robot.structure import (
     Pair,
@@ -44,12 +44,6 @@ ORACLES = ("shapes", "meshes")
 
 # -- the link tree ------------------------------------------------------------------------------
 # -- collision oracles --------------------------------------------------------------------------
-def _progress(total: int, desc: str, enabled: bool):
-    from tqdm.auto import tqdm
-
-    return tqdm(total=total, desc=desc, unit="cfg", file=sys.stderr, disable=not enabled, leave=False)
-
-
 def mesh_collisions(robot: Robot, pairs: Sequence[Pair], q: np.ndarray, progress: bool = False,
                     desc: str = "coal meshes") -> np.ndarray:
     """Whether each link pair's collision meshes collide (coal through Pinocchio).
@@ -69,7 +63,7 @@ def mesh_collisions(robot: Robot, pairs: Sequence[Pair], q: np.ndarray, progress
     from .robot.mesh_oracle import MeshOracle
 
     Q, _ = robot.check_configurations(q)
-    with _progress(len(Q), desc, progress) as bar:
+    with progress_bar(len(Q), desc, progress) as bar:
         return MeshOracle(robot, pairs).collisions(Q, bar.update)
 
 
@@ -117,7 +111,7 @@ def shape_collisions(robot: Robot, body: BodyModel | None, pairs: Sequence[Pair]
     checker = _shape_checker(robot, body, pairs)
     col = {tuple(p): k for k, p in enumerate(checker.pairs)}
     order = np.array([col[tuple(p)] for p in pairs], dtype=np.int64)
-    with _progress(len(Q), desc, progress) as bar:
+    with progress_bar(len(Q), desc, progress) as bar:
         for s in range(0, len(Q), chunk):
             d = _signs(checker, Q[s:s + chunk]).reshape(-1, len(checker.pairs))
             out[s:s + chunk] = d[:, order] <= 0.0
@@ -263,8 +257,7 @@ class PairMatrix:
 
 
 def _check_args(samples: Any, seed: Any, oracle: Any, always_fraction: Any) -> None:
-    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 0:
-        raise InvalidValueError("samples", samples, "a non-negative integer")
+    check_count("samples", samples, 0)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
         raise InvalidValueError("seed", seed, "an integer")
     if oracle not in ORACLES:

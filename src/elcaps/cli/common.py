@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from .._io import OutputPathError, probe_writable_folder
+from .._io import OutputPathError, probe_writable_folder, to_jsonable
 
 __all__ = [
     "OutputPathError", "check_output_dir", "check_output_file", "finite_float", "non_negative_float",
@@ -194,24 +194,6 @@ def load_robot_from_args(args: argparse.Namespace):
     from ..robot.model import load_robot
 
     return load_robot(args.robot, package_dirs=args.package_dir, srdf=args.srdf)
-
-
-def to_jsonable(obj: Any) -> Any:
-    """``obj`` with numpy values turned into JSON types (NaN and inf as None)."""
-    if isinstance(obj, np.ndarray):
-        return to_jsonable(obj.tolist())
-    if isinstance(obj, (np.floating, float)):
-        v = float(obj)
-        return v if math.isfinite(v) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    if isinstance(obj, dict):
-        return {str(k): to_jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [to_jsonable(v) for v in obj]
-    return obj
 
 
 def print_json(obj: dict[str, Any]) -> None:

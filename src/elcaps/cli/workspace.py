@@ -102,8 +102,9 @@ def _overrides(items: list[str]) -> dict[str, float]:
 
 def run(args: argparse.Namespace) -> int:
     from ..errors import InvalidValueError
+    from ..paper.figures import save_figures
     from ..paper.humanoid import paper_humanoid_body
-    from ..paper.workspace import arm_workspace, save_figures
+    from ..paper.workspace import arm_workspace
     from ..robot.model import load_robot
 
     if args.out is not None:

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from .._progress import check_count, progress_bar
 from ..body import BodyModel, LinkShape
 from ..errors import InvalidValueError, UnknownLinkError
 from ..geometry.shapes import Shape, shape_from_dict
@@ -48,12 +49,6 @@ def _check_length(name: str, value: object, allow_none: bool = False) -> float |
     if not math.isfinite(v) or v < 0:
         raise InvalidValueError(name, value, "a finite number >= 0" + (" or None" if allow_none else ""))
     return v
-
-
-def _check_count(name: str, value: object, minimum: int) -> int:
-    if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < minimum:
-        raise InvalidValueError(name, value, f"an integer >= {minimum}")
-    return int(value)
 
 
 def _body(robot: Any, links: Sequence[str], results: Mapping[str, list[Shape]],
@@ -187,8 +182,8 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
         raise InvalidValueError("max_overshoot", max_overshoot, "a number > 0 or None")
     if not isinstance(max_shapes, (int, np.integer)) or isinstance(max_shapes, bool) or max_shapes < 1:
         raise InvalidValueError("max_shapes", max_shapes, "an integer >= 1")
-    refine_v = _check_count("refine", refine, 0)
-    samples_v = _check_count("refine_samples", refine_samples, 1)
+    refine_v = check_count("refine", refine, 0)
+    samples_v = check_count("refine_samples", refine_samples, 1)
     active = _check_pairs(robot, pairs) if pairs is not None else default_pairs(robot)
     configurations = _keep_clear_configurations(robot, keep_clear)
     planes = clearance_planes(robot, active, configurations) if configurations else {}
@@ -196,9 +191,7 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
     links = list(robot.links)
     bar: Any = None
     if progress:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=len(links), desc=f"fit {robot.name}", unit="link")
+        bar = progress_bar(len(links), f"fit {robot.name}", True, unit="link")
 
     def fit_links(todo: Sequence[str], link_planes: Mapping[str, np.ndarray]) -> list[list[Shape]]:
         def one(link: str) -> list[Shape]:

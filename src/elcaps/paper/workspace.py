@@ -16,8 +16,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 
@@ -25,106 +23,12 @@ from ..body import BodyModel
 from ..errors import InvalidValueError, UnknownLinkError, UnsupportedJointError
 from ..geometry.shapes import Capsule, EllipticalCapsule
 from ..robot.model import Robot
+from .results import BodyWorkspace, WorkspaceResult, _pack, _unpack
 
 GRID = 0.02  # metres: the paper maps workspace points to the nearest 2 cm
 SLAB = 0.10  # metres: thickness of the paper's cross-sections
 CHUNK = 131072  # configurations per batch (bounds memory: (CHUNK, nq) floats)
 _REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
-_OFFSET = 1 << 20  # grid-index offset for packing (ix, iy, iz) into one int64
-
-
-# -- results ---------------------------------------------------------------------------------
-@dataclass
-class BodyWorkspace:
-    """The workspace of one body model.
-
-    Attributes
-    ----------
-    pairs : list of (link_a, link_b) checked (those that involve a moving link).
-    free : (N,) bool, per configuration of the grid (C-order over the joints), True = no collision.
-    points : (K, 3) int64 grid indices of the feasible wrist points (position ≈ index · grid).
-    elbow_points : (E, 3) int64 grid indices of the feasible elbow points (empty without an elbow).
-    """
-
-    pairs: list[tuple[str, str]]
-    free: np.ndarray
-    points: np.ndarray
-    elbow_points: np.ndarray
-
-    @property
-    def n_points(self) -> int:
-        return len(self.points)
-
-    @property
-    def n_free(self) -> int:
-        return int(self.free.sum())
-
-
-@dataclass
-class WorkspaceResult:
-    """The workspace of an arm for one or more body models.
-
-    Attributes
-    ----------
-    robot : str
-    joints : list of joint names, in grid order (the first varies slowest).
-    tip, elbow : frame names (elbow may be None).
-    step_deg : grid step in degrees.
-    values : per joint, the (n_j,) grid of joint values in radians.
-    grid : cell size in metres.
-    all_points : (K, 3) grid indices reached by the wrist ignoring collisions.
-    bodies : name -> :class:`BodyWorkspace`.
-    """
-
-    robot: str
-    joints: list[str]
-    tip: str
-    elbow: str | None
-    step_deg: float
-    values: list[np.ndarray]
-    grid: float
-    all_points: np.ndarray
-    bodies: dict[str, BodyWorkspace]
-    timings: dict[str, float] = field(default_factory=dict)
-
-    @property
-    def n_configurations(self) -> int:
-        return int(np.prod([len(v) for v in self.values]))
-
-    def points(self) -> dict[str, int]:
-        """Number of feasible wrist grid points per body model."""
-        return {k: v.n_points for k, v in self.bodies.items()}
-
-    def reduction_percent(self, reference: str = "elliptical", other: str = "circular") -> float | None:
-        """How many fewer feasible points ``other`` has than ``reference``, in percent."""
-        if reference not in self.bodies or other not in self.bodies:
-            return None
-        ref, oth = self.bodies[reference].n_points, self.bodies[other].n_points
-        return 100.0 * (ref - oth) / ref if ref else None
-
-    def difference(self, reference: str = "elliptical", other: str = "circular") -> tuple[np.ndarray, np.ndarray]:
-        """Grid points feasible with ``reference`` only, and with ``other`` only: (K1, 3), (K2, 3)."""
-        a, b = self.bodies[reference].points, self.bodies[other].points
-        ka, kb = _pack(a), _pack(b)
-        return a[~np.isin(ka, kb)], b[~np.isin(kb, ka)]
-
-    def summary(self) -> dict[str, Any]:
-        """The JSON summary (keys of DESIGN.md's ``workspace`` row and more)."""
-        out: dict[str, Any] = {
-            "robot": self.robot, "joints": self.joints, "tip": self.tip, "elbow": self.elbow,
-            "step_deg": self.step_deg, "grid_m": self.grid, "configurations": self.n_configurations,
-            "points": self.points(), "reduction_percent": self.reduction_percent(),
-            "points_without_collision_check": len(self.all_points),
-            "free_configurations": {k: v.n_free for k, v in self.bodies.items()},
-            "elbow_points": {k: len(v.elbow_points) for k, v in self.bodies.items()},
-            "pairs": {k: [list(p) for p in v.pairs] for k, v in self.bodies.items()},
-            "seconds": dict(self.timings),
-        }
-        if "elliptical" in self.bodies and "circular" in self.bodies:
-            only_e, only_c = self.difference()
-            out["only_elliptical"] = len(only_e)
-            out["only_circular"] = len(only_c)
-        return out
 
 
 # -- inputs ----------------------------------------------------------------------------------
@@ -221,17 +125,6 @@ def _grid_configurations(q0: np.ndarray, idx_q: Sequence[int], values: Sequence[
                          start: int, stop: int) -> np.ndarray:
     """Configurations ``start..stop-1`` of the C-order grid over ``values``: (stop-start, nq)."""
     return _grid_configurations_at(q0, idx_q, values, np.arange(start, stop))
-
-
-def _pack(cells: np.ndarray) -> np.ndarray:
-    c = np.asarray(cells, dtype=np.int64) + _OFFSET
-    return (c[:, 0] << 42) | (c[:, 1] << 21) | c[:, 2]
-
-
-def _unpack(keys: np.ndarray) -> np.ndarray:
-    keys = np.asarray(keys, dtype=np.int64)
-    mask = (1 << 21) - 1
-    return np.column_stack([(keys >> 42) & mask, (keys >> 21) & mask, keys & mask]) - _OFFSET
 
 
 def _cells(positions: np.ndarray, grid: float) -> np.ndarray:
@@ -457,136 +350,7 @@ def paper_workspace(step_deg: float = 5.0, torso: str = "both", side: str = "rig
                          step_deg, GRID, robot.neutral(), arm_pairs(side, likely_only))
 
 
-# -- figures (the paper's Figs. 6-8) -----------------------------------------------------------
-def _static_shapes(robot: Robot, body: BodyModel, pairs: Sequence[tuple[str, str]], joints: Sequence[str],
-                   q0: np.ndarray) -> list:
-    """World-frame shapes at ``q0`` of the links in ``pairs`` that the arm's joints do not move."""
-    links = {l for p in pairs for l in p if not _joint_deps(robot, joints, l)}
-    placements = robot.link_placements(q0)
-    return [s.shape.transformed(placements[s.link].rotation, placements[s.link].translation)
-            for s in body.shapes if s.link in links]
-
-
-def plot_cross_sections(path, cells: np.ndarray, grid: float, title: str, shapes: Sequence = (),
-                        highlight: np.ndarray | None = None, slab: float = SLAB, outline: Sequence = ()) -> None:
-    """Horizontal cross-sections ``slab`` thick of workspace grid cells, top view, as a PNG.
-
-    Parameters
-    ----------
-    path : output PNG.
-    cells : (K, 3) int grid indices (position = index · grid).
-    shapes : world-frame shapes drawn in grey where they cut the slab's middle plane.
-    highlight : optional (H, 3) cells drawn in red on top (e.g. points lost with another model).
-    outline : world-frame shapes drawn as a dashed outline (e.g. the other torso).
-    """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    layers = max(1, round(slab / grid))  # grid layers per slab; slabs are whole layers of cells
-    cz = np.asarray(cells, dtype=np.int64).reshape(-1, 3)[:, 2]
-    hz = None if highlight is None or len(highlight) == 0 else np.asarray(highlight, dtype=np.int64)[:, 2]
-    pts = np.asarray(cells, dtype=np.float64).reshape(-1, 3) * grid
-    hl = None if hz is None else np.asarray(highlight, dtype=np.float64) * grid
-    allz = cz if hz is None else np.concatenate([cz, hz])
-    if len(allz) == 0:
-        allz = np.zeros(1, dtype=np.int64)
-    k0 = int(allz.min() // layers)
-    n_slabs = int(allz.max() // layers) - k0 + 1
-    ncol = math.ceil(math.sqrt(n_slabs))
-    nrow = math.ceil(n_slabs / ncol)
-    both = pts if hl is None else np.vstack([pts, hl])
-    lo = both[:, :2].min(axis=0) - 0.05 if len(both) else np.array([-1.0, -1.0])
-    hi = both[:, :2].max(axis=0) + 0.05 if len(both) else np.array([1.0, 1.0])
-    fig, axes = plt.subplots(nrow, ncol, figsize=(3.2 * ncol, 3.2 * nrow), squeeze=False)
-    gx, gy = np.meshgrid(np.arange(lo[1], hi[1], 0.005), np.arange(lo[0], hi[0], 0.005))
-    for k in range(nrow * ncol):
-        ax = axes[k // ncol][k % ncol]
-        if k >= n_slabs:
-            ax.axis("off")
-            continue
-        ka = (k0 + k) * layers  # first grid layer of the slab
-        za, zb = (ka - 0.5) * grid, (ka + layers - 0.5) * grid
-        if shapes:
-            plane = np.column_stack([gy.ravel(), gx.ravel(), np.full(gx.size, (za + zb) / 2)])
-            inside = np.zeros(gx.size, dtype=bool)
-            for s in shapes:
-                inside |= s.contains(plane)
-            ax.contourf(gx, gy, inside.reshape(gx.shape).astype(float), levels=[0.5, 1.5], colors=["0.75"])
-        if outline:
-            plane = np.column_stack([gy.ravel(), gx.ravel(), np.full(gx.size, (za + zb) / 2)])
-            inside = np.zeros(gx.size, dtype=bool)
-            for s in outline:
-                inside |= s.contains(plane)
-            if inside.any():
-                ax.contour(gx, gy, inside.reshape(gx.shape).astype(float), levels=[0.5], colors=["k"],
-                           linestyles="dashed", linewidths=0.8)
-        sel = (cz >= ka) & (cz < ka + layers)
-        if sel.any():
-            _cell_image(ax, pts[sel, :2], grid, lo, hi, cmap="viridis", vmax=layers)
-        if hl is not None:
-            sel = (hz >= ka) & (hz < ka + layers)
-            if sel.any():
-                _cell_image(ax, hl[sel, :2], grid, lo, hi, cmap="autumn", vmax=None)
-        ax.set_title(f"z {ka * grid:+.2f} … {(ka + layers - 1) * grid:+.2f} m ({layers} layers)", fontsize=9)
-        ax.set_xlim(lo[1], hi[1])
-        ax.set_ylim(lo[0], hi[0])
-        ax.set_aspect("equal")
-        ax.invert_xaxis()  # top view: the robot's left (+y) on the left, forward (+x) up
-        ax.tick_params(labelsize=7)
-    fig.suptitle(title + "\n(top view, x forward up, y to the robot's left; colour: points among the slab's "
-                 f"{layers} layers" + ("; red: lost" if hl is not None else "") + ")", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
-
-
-def _cell_image(ax, xy: np.ndarray, grid: float, lo: np.ndarray, hi: np.ndarray, cmap: str,
-                vmax: float | None) -> None:
-    """Draw grid cells (M, 2) positions (x, y) as squares of side ``grid``; colour = multiplicity."""
-    i0 = np.floor(lo / grid).astype(np.int64) - 1
-    i1 = np.ceil(hi / grid).astype(np.int64) + 1
-    img = np.zeros((i1[0] - i0[0], i1[1] - i0[1]))
-    idx = np.rint(xy / grid).astype(np.int64) - i0
-    np.add.at(img, (idx[:, 0], idx[:, 1]), 1.0)
-    img = np.ma.masked_equal(img, 0.0)
-    extent = ((i0[1] - 0.5) * grid, (i1[1] - 0.5) * grid, (i0[0] - 0.5) * grid, (i1[0] - 0.5) * grid)
-    ax.imshow(img, origin="lower", extent=extent, cmap=cmap, vmin=1, vmax=vmax or img.max(),
-              interpolation="nearest", aspect="equal")
-
-
-def save_figures(result: WorkspaceResult, robot: Robot, bodies: Mapping[str, BodyModel], out_dir,
-                 q0: np.ndarray | None = None) -> list[str]:
-    """Write the cross-section PNGs: one per body model (Figs. 7, 8) and, with both torsos, the
-    difference (Fig. 6). Returns the paths written."""
-    from pathlib import Path
-
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    q0 = base_configuration(robot) if q0 is None else q0
-    written = []
-    for name, ws in result.bodies.items():
-        shapes = _static_shapes(robot, bodies[name], ws.pairs, result.joints, q0)
-        path = out / f"workspace_{name}.png"
-        plot_cross_sections(path, ws.points, result.grid, f"{result.robot}: self-collision-free wrist workspace, "
-                            f"{name} ({ws.n_points} points, step {result.step_deg:g}°)", shapes)
-        written.append(str(path))
-    if "elliptical" in result.bodies and "circular" in result.bodies:
-        only_e, _ = result.difference()
-        ell = _static_shapes(robot, bodies["elliptical"], result.bodies["elliptical"].pairs, result.joints, q0)
-        circ = _static_shapes(robot, bodies["circular"], result.bodies["circular"].pairs, result.joints, q0)
-        changed = [s for s in circ if not any(s.to_dict() == e.to_dict() for e in ell)]
-        path = out / "workspace_difference.png"
-        plot_cross_sections(path, result.bodies["circular"].points, result.grid,
-                            f"{result.robot}: red = feasible with the elliptical torso only ({len(only_e)} points); "
-                            "dashed: the circular torso", ell, highlight=only_e, outline=changed)
-        written.append(str(path))
-    return written
-
-
 __all__ = [
     "GRID", "SLAB", "BodyWorkspace", "WorkspaceResult", "arm_workspace", "base_configuration",
-    "circular_variant", "joint_values", "moving_pairs", "paper_workspace", "plot_cross_sections",
-    "save_figures", "static_links",
+    "circular_variant", "joint_values", "moving_pairs", "paper_workspace", "static_links",
 ]

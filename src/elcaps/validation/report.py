@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from .._io import atomic_write, atomic_write_text
+from .._io import atomic_write, atomic_write_text, to_jsonable
 from .validate import ValidationResult
 
 #: Pairs shown in the false-positive chart and table (the ones with the most false positives).
@@ -147,8 +147,6 @@ def write_report(result: ValidationResult, directory: str | os.PathLike) -> dict
 
     Returns the paths written, by kind (``json``, ``markdown``, ``gaps``, ``false_positives``).
     """
-    from ..cli.common import to_jsonable
-
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
     paths = {

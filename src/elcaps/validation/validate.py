@@ -26,7 +26,6 @@ the circular-capsule-only fit), so their false-positive rates compare directly.
 
 from __future__ import annotations
 
-import sys
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -34,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from .._progress import check_count, progress_bar
 from ..body import BodyModel
 from ..errors import InvalidValueError, UnknownLinkError
 from ..robot.mesh_oracle import MeshOracle
@@ -371,7 +371,7 @@ def switched_off_collisions(robot: Robot, active: list[tuple[str, str]], Q: np.n
     design = {frozenset(p) for p in direct_adjacent_pairs(robot)} | {frozenset(p) for p in rigid_pairs(robot)}
     by_design = np.array([frozenset(p) in design for p in off], dtype=bool)
     if off and len(Q):
-        with _bar(len(Q), "coal meshes: switched-off pairs", progress) as bar:
+        with progress_bar(len(Q), "coal meshes: switched-off pairs", progress) as bar:
             hit = MeshOracle(robot, off).collisions(Q, bar.update)
     else:
         hit = np.zeros((len(Q), len(off)), dtype=bool)
@@ -426,18 +426,6 @@ def checker_distances(robot: Robot, body: BodyModel, Q: np.ndarray, cutoff: floa
     return d[:, [column[tuple(p)] for p in body.pairs]]
 
 
-def _bar(total: int, desc: str, enabled: bool):
-    from tqdm.auto import tqdm
-
-    return tqdm(total=total, desc=desc, unit="cfg", file=sys.stderr, disable=not enabled or total == 0, leave=False)
-
-
-def _check_count(name: str, value: Any, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise InvalidValueError(name, value, f"an integer >= {minimum}")
-    return int(value)
-
-
 # -- the engine ----------------------------------------------------------------------------------
 def validate_models(
     robot: Robot,
@@ -474,9 +462,9 @@ def validate_models(
     -------
     ValidationResult
     """
-    samples = _check_count("samples", samples, 1)
-    distance_samples = _check_count("distance_samples", distance_samples, 0)
-    mesh_distance_samples = _check_count("mesh_distance_samples", mesh_distance_samples, 0)
+    samples = check_count("samples", samples, 1)
+    distance_samples = check_count("distance_samples", distance_samples, 0)
+    mesh_distance_samples = check_count("mesh_distance_samples", mesh_distance_samples, 0)
     if not models:
         raise InvalidValueError("models", "{}", "at least one BodyModel")
     distance_function = distance_function or checker_distances
@@ -497,15 +485,15 @@ def validate_models(
     m_dist = min(distance_samples, samples)
     m_mesh = min(mesh_distance_samples, samples)
     oracle = MeshOracle(robot, pairs)
-    with _bar(samples, "coal meshes: collisions", progress) as bar:
+    with progress_bar(samples, "coal meshes: collisions", progress) as bar:
         mesh_hit = oracle.collisions(Q, bar.update)
     seconds["mesh_collisions"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    with _bar(m_dist, "coal hulls: distances", progress) as bar:
+    with progress_bar(m_dist, "coal hulls: distances", progress) as bar:
         hull_d = oracle.hull_distances(Q[:m_dist], bar.update)
     seconds["hull_distances"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    with _bar(m_mesh, "coal meshes: distances", progress) as bar:
+    with progress_bar(m_mesh, "coal meshes: distances", progress) as bar:
         mesh_d = oracle.mesh_distances(Q[:m_mesh], bar.update)
     seconds["mesh_distances"] = time.perf_counter() - t0
     off_result, off_rest = None, np.zeros(samples, dtype=bool)

@@ -13,10 +13,11 @@ that link's shapes (enclosure).
 Two kinds of missed collision are counted. (a) False negatives: an active pair whose meshes
 collide and whose shapes do not. (b) Collisions through switched-off pairs: every pair NOT in the
 model's active list is run through coal on the meshes too; those that collide are split into
-pairs "by design" (direct parent–child pairs, MoveIt's Adjacent rule, and rigid pairs with a
-constant relative pose: reported, never a failure) and the rest (a collision the checker cannot
-see). The report leads with the free rejection: among the configurations free on the meshes
-(active pairs), the fraction the shapes call colliding, and the pairs responsible.
+pairs "by design" (direct parent–child pairs, MoveIt's Adjacent rule; rigid pairs with a
+constant relative pose; pairs colliding in every sample: reported, never a failure, as
+``elcaps.pairs.PairAudit``) and the rest (collisions the checker cannot see). The report leads
+with the free rejection: among the configurations free on the meshes (active pairs), the
+fraction the shapes call colliding, and the pairs responsible.
 
 A fit passes when it has no false negative, no configuration where a switched-off pair other
 than a by-design one collides (unless ``accept_disabled``), encloses every vertex and never
@@ -227,8 +228,9 @@ class SwitchedOffPairs:
     collisions : (D,) int array
         Configurations in which each pair's meshes collide.
     by_design : (D,) bool array
-        Direct parent–child pairs (MoveIt's Adjacent rule) and rigid pairs (same joint: constant
-        relative pose, so colliding means touching in every configuration): reported, never a failure.
+        Pairs in contact by design, reported and never a failure: direct parent–child pairs
+        (MoveIt's Adjacent rule), rigid pairs (same joint: constant relative pose) and pairs whose
+        meshes collide in every configuration of the sample (``PairAudit.in_contact``).
     rest_configs : int
         Configurations where some switched-off pair that is not by design collides (missed collisions).
     by_design_configs : int
@@ -369,12 +371,13 @@ def switched_off_collisions(robot: Robot, active: list[tuple[str, str]], Q: np.n
     on = {frozenset(p) for p in active}
     off = [p for p in all_pairs(robot) if frozenset(p) not in on]
     design = {frozenset(p) for p in direct_adjacent_pairs(robot)} | {frozenset(p) for p in rigid_pairs(robot)}
-    by_design = np.array([frozenset(p) in design for p in off], dtype=bool)
     if off and len(Q):
         with _bar(len(Q), "coal meshes: switched-off pairs", progress) as bar:
             hit = MeshOracle(robot, off).collisions(Q, bar.update)
     else:
         hit = np.zeros((len(Q), len(off)), dtype=bool)
+    every = hit.all(axis=0) if len(Q) else np.zeros(len(off), dtype=bool)
+    by_design = np.array([frozenset(p) in design for p in off], dtype=bool) | every
     rest = hit[:, ~by_design].any(axis=1) if (~by_design).any() else np.zeros(len(Q), dtype=bool)
     design_any = hit[:, by_design].any(axis=1) if by_design.any() else np.zeros(len(Q), dtype=bool)
     result = SwitchedOffPairs(pairs=off, collisions=hit.sum(axis=0).astype(np.int64), by_design=by_design,

@@ -33,7 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "circular-capsule fit. Leads with the free rejection (configurations free on the meshes that "
                     "the shapes reject). Exit status 1 if a collision is missed (a false negative on an active pair, "
                     "or a "
-                    "collision on the meshes of a switched-off pair other than a parent–child or rigid one) or an "
+                    "collision on the meshes of a switched-off pair not in contact by design) or an "
                     "enclosure failure is found.")
     add_robot_argument(p)
     p.add_argument("--model", default=None, metavar="FILE",
@@ -133,7 +133,7 @@ def switched_off_lines(result) -> list[str]:
     if off is None:
         return []
     missed, design = off.rows(False), off.rows(True)
-    out = [f"switched-off pairs: {len(off.pairs)} (not checked); on the meshes, a non-adjacent, non-rigid one "
+    out = [f"switched-off pairs: {len(off.pairs)} (not checked); on the meshes, one not in contact by design "
            f"collides in {off.rest_configs} of {off.samples} configurations"
            + (" (accepted: --accept-srdf)" if result.accept_disabled and off.rest_configs else "")]
     for r in missed[:8]:
@@ -141,6 +141,6 @@ def switched_off_lines(result) -> list[str]:
     if len(missed) > 8:
         out.append(f"  … {len(missed) - 8} more")
     every = sum(r["every_sample"] for r in design)
-    out.append(f"parent–child / rigid pairs in contact (by design, not a failure): {len(design)} collide "
-               f"({every} in every configuration)")
+    out.append(f"switched-off pairs in contact by design (parent–child, rigid, or colliding in every "
+               f"configuration; not a failure): {len(design)} collide ({every} in every configuration)")
     return out

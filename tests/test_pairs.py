@@ -122,8 +122,9 @@ def test_pairs_are_ordered_by_links(fixture_robot):
 
 @pytest.mark.parametrize("name, expected", [("talos", 887), ("panda", None), ("ur5", None)])
 def test_default_pairs_match_pinocchio_with_srdf(load_cached, name, expected):
+    # accept_srdf: the SRDF followed exactly (the default keeps known-colliding pairs on, test_pairs_safety)
     robot = load_cached(name)
-    ours = default_pairs(robot)
+    ours = default_pairs(robot, accept_srdf=True)
     theirs = pinocchio_link_pairs(robot, robot.srdf_path)
     assert set(ours) == theirs and len(ours) == len(set(ours))
     if expected is not None:

@@ -123,7 +123,9 @@ def test_oracle_hull_distance_survives_gjk_failure(load_cached):
     q = talos.random_configurations(5000, seed=0)[226:227]
     oracle = MeshOracle(talos, [("gripper_right_base_link", "leg_right_4_link")])
     hull, mesh = oracle.hull_distances(q)[0, 0], oracle.mesh_distances(q)[0, 0]
-    assert mesh > 1.0 and mesh - 1e-6 <= hull <= mesh + 1e-9
+    # the configuration of the original report (1.06 m apart) moved when sampling became prefix-stable;
+    # the bound still holds on the configuration drawn now
+    assert mesh > 0.1 and mesh - 1e-6 <= hull <= mesh + 1e-9
 
 
 def _vec(points):
@@ -336,10 +338,117 @@ def test_paper_humanoid_auto_fit_has_no_false_negative_and_fewer_false_positives
     from elcaps.robot import load_robot
     from elcaps.validate import validate
 
-    result = validate(load_robot("paper-humanoid"), samples=1000, seed=4, distance_samples=50)
+    # accept_disabled: the paper's Table I pairs leave out pairs whose meshes collide now and then
+    # (counted in result.switched_off; docs/validation.md), so only the shapes are judged here
+    result = validate(load_robot("paper-humanoid"), samples=1000, seed=4, distance_samples=50, accept_disabled=True)
     auto, capsule = result.fits["auto"], result.fits["capsule"]
     assert result.passed and auto.false_negatives == 0 == capsule.false_negatives
     assert auto.enclosure == 1.0 == capsule.enclosure
     # the paper's claim, in general form: elliptical shapes flag fewer free pairs than circular capsules
     assert auto.false_positives < capsule.false_positives
     assert np.array_equal(auto.counts[:, 0] + auto.counts[:, 2], capsule.counts[:, 0] + capsule.counts[:, 2])
+
+
+# -- the two kinds of miss and the free rejection, against coal called directly ---------------------
+def _coal_link_pair_hits(robot, Q):
+    """{frozenset(link pair): (N,) bool} from pin.computeCollisions on every geometry pair."""
+    geom = robot.collision_model.copy()
+    n_geom = len(geom.geometryObjects)
+    for i in range(n_geom):  # every geometry pair (addAllCollisionPairs skips same-joint ones)
+        for j in range(i + 1, n_geom):
+            geom.addCollisionPair(pin.CollisionPair(i, j))
+    data, gdata = robot.model.createData(), pin.GeometryData(geom)
+    link_of = {g: robot.model.frames[o.parentFrame].name for g, o in enumerate(geom.geometryObjects)}
+    out: dict[frozenset, np.ndarray] = {}
+    for i, q in enumerate(Q):
+        pin.computeCollisions(robot.model, data, geom, gdata, q, False)
+        for k, cp in enumerate(geom.collisionPairs):
+            a, b = link_of[cp.first], link_of[cp.second]
+            if a == b:
+                continue
+            hit = out.setdefault(frozenset((a, b)), np.zeros(len(Q), dtype=bool))
+            hit[i] |= gdata.collisionResults[k].isCollision()
+    return out
+
+
+@pytest.fixture(scope="module")
+def panda_srdf_accepted():
+    return load_robot_accepting("panda")
+
+
+def load_robot_accepting(name):
+    import warnings
+
+    from elcaps.robot import load_robot
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return load_robot(name, accept_srdf=True)
+
+
+def test_switched_off_and_free_rejection_counts_match_coal(panda_srdf_accepted):
+    from elcaps.pairs import all_pairs, direct_adjacent_pairs, rigid_pairs
+
+    robot = panda_srdf_accepted
+    body = sphere_model(robot, 0.5)  # pairs: the SRDF followed exactly (link5–hand/link7 off)
+    assert ("panda_link5", "panda_hand") not in body.pairs
+    n, seed = 150, 21
+    result = validate_models(robot, {"half": body}, samples=n, seed=seed, distance_samples=0,
+                             distance_function=sphere_distances)
+    Q = robot.random_configurations(n, seed)
+    coal_hits = _coal_link_pair_hits(robot, Q)
+    active = {frozenset(p) for p in body.pairs}
+    off = [p for p in all_pairs(robot) if frozenset(p) not in active]
+    design = {frozenset(p) for p in direct_adjacent_pairs(robot) + rigid_pairs(robot)}
+    none = np.zeros(n, dtype=bool)
+    missed = none.copy()
+    for p in off:
+        hit = coal_hits.get(frozenset(p), none)
+        if frozenset(p) not in design and not hit.all():
+            missed |= hit
+    so = result.switched_off
+    assert so.pairs == off
+    assert [int(k) for k in so.collisions] == [int(coal_hits.get(frozenset(p), none).sum()) for p in off]
+    f = result.fits["half"]
+    assert f.missed_switched_off == so.rest_configs == int(missed.sum()) > 0  # link5–hand folds in 150 samples
+    assert not f.passed and not result.passed
+    # free rejection: configurations free on the meshes of the active pairs that the spheres reject
+    mesh_any = np.any([coal_hits.get(frozenset(p), none) for p in body.pairs], axis=0)
+    shape_hit = sphere_distances(robot, body, Q) <= 0
+    assert f.free_configs == int((~mesh_any).sum())
+    assert f.free_rejected == int((~mesh_any & shape_hit.any(axis=1)).sum())
+    assert f.switched_off_called_free == int((missed & ~shape_hit.any(axis=1)).sum())
+    top = f.free_rejection_pairs[0]
+    k = body.pairs.index(tuple(top["pair"]))
+    assert top["jointly"] == int((~mesh_any & shape_hit[:, k]).sum()) == shape_hit[~mesh_any].sum(axis=0).max()
+    alone = ~mesh_any & shape_hit[:, k] & (shape_hit.sum(axis=1) == 1)
+    assert top["alone"] == int(alone.sum())
+    # accepting the switched-off pairs: counted, not a failure
+    accepted = validate_models(robot, {"half": body}, samples=n, seed=seed, distance_samples=0,
+                               distance_function=sphere_distances, accept_disabled=True)
+    assert accepted.fits["half"].missed_switched_off == f.missed_switched_off and accepted.passed == (
+        f.false_negatives == 0 and f.vertices_outside == 0 and f.distance_violations == 0)
+    doc = result.to_dict()
+    assert doc["switched_off"]["missed_configurations"] == f.missed_switched_off
+    assert list(doc["fits"]["half"])[:2] == ["free_rejection", "free_rejection_pairs"]
+
+
+def test_report_leads_with_free_rejection_and_names_missed_pairs(panda_srdf_accepted, tmp_path):
+    from elcaps.report import write_report
+
+    robot = panda_srdf_accepted
+    result = validate_models(robot, {"half": sphere_model(robot, 0.5)}, samples=120, seed=21, distance_samples=5,
+                             distance_function=sphere_distances)
+    text = write_report(result, tmp_path)["markdown"].read_text()
+    assert text.index("## Free rejection") < text.index("## Collisions missed") < text.index("## Per pair")
+    assert "panda_link5 – panda_hand" in text.split("## Collisions missed")[1].split("## Per pair")[0]
+
+
+def test_cli_accept_srdf_counts_switched_off_collisions_without_failing(capsys):
+    from elcaps.cli.main import main
+
+    code = main(["validate", "panda", "--samples", "150", "--seed", "21", "--distance-samples", "0",
+                 "--no-capsule", "--no-progress", "--accept-srdf", "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert code == 0 and doc["accept_disabled"] and doc["switched_off"]["missed_configurations"] > 0
+    assert {tuple(r["pair"]) for r in doc["switched_off"]["missed"]} >= {("panda_link5", "panda_hand")}

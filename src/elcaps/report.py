@@ -19,8 +19,6 @@ from .validate import ValidationResult
 TOP_PAIRS = 25
 
 
-
-
 def _fmt(v: Any, unit: float = 1.0, digits: int = 3) -> str:
     if v is None or (isinstance(v, float) and not np.isfinite(v)):
         return "–"
@@ -89,6 +87,45 @@ def false_positive_chart(result: ValidationResult, path: Path, k: int = TOP_PAIR
     return path
 
 
+def free_rejection_section(result: ValidationResult) -> list[str]:
+    """Markdown lines: free rejection of every fit and the pairs responsible (the report leads with it)."""
+    lines = ["## Free rejection", "",
+             "Among the configurations free on the meshes (active pairs), the fraction the shapes call colliding.", "",
+             "| fit | free on the meshes | called colliding | free rejection | pairs responsible (jointly / alone) |",
+             "|---|---|---|---|---|"]
+    for name, f in result.fits.items():
+        pairs = ", ".join(f"{r['pair'][0]} – {r['pair'][1]} ({r['jointly']} / {r['alone']})"
+                          for r in f.free_rejection_pairs[:5]) or "–"
+        lines.append(f"| {name} | {f.free_configs} | {f.free_rejected} | {_fmt(f.free_rejection, 100, 1)}% | {pairs} |")
+    lines += ["", "Jointly: free configurations the pair's shapes reject (other pairs may too); alone: the pair is "
+              "the only one rejecting.", ""]
+    return lines
+
+
+def switched_off_section(result: ValidationResult) -> list[str]:
+    """Markdown lines: collisions on the meshes of the pairs not in the active list (missed collisions)."""
+    off = result.switched_off
+    if off is None:
+        return []
+    missed, design = off.rows(False), off.rows(True)
+    verdict = "accepted (`accept_disabled`)" if result.accept_disabled and off.rest_configs else (
+        "**a failure**" if off.rest_configs else "none")
+    lines = ["## Collisions missed through switched-off pairs", "",
+             f"{len(off.pairs)} pairs are switched off (never checked). Coal on their meshes: a pair not in contact "
+             f"by design collides in **{off.rest_configs}** of {off.samples} configurations ({verdict}).", ""]
+    if missed:
+        lines += ["| switched-off pair | configurations | rate |", "|---|---|---|"]
+        lines += [f"| {r['pair'][0]} – {r['pair'][1]} | {r['collisions']} | {100 * r['rate']:.2f}% |" for r in missed]
+        lines.append("")
+        for name, f in result.fits.items():
+            lines.append(f"{name}: the shapes call {f.switched_off_called_free} of these configurations free.")
+        lines.append("")
+    every = sum(r["every_sample"] for r in design)
+    lines += [f"In contact by design (direct parent–child, rigid, or colliding in every configuration; not a "
+              f"failure): {len(design)} pairs collide, {every} of them in every configuration.", ""]
+    return lines
+
+
 def markdown(result: ValidationResult, gap_png: str, fp_png: str) -> str:
     """The Markdown report text (images referenced by relative file name)."""
     lines = [
@@ -99,6 +136,10 @@ def markdown(result: ValidationResult, gap_png: str, fp_png: str) -> str:
         f"{result.distance_samples}" + (f" and against the meshes on {result.mesh_distance_samples}"
                                         if result.mesh_distance_samples else "") + ".",
         f"The meshes collide in {result.mesh_collision_rate * 100:.3f}% of (configuration, pair) samples.",
+        "",
+        *free_rejection_section(result),
+        *switched_off_section(result),
+        "## Per pair",
         "",
         "| fit | passed | false negatives | false positives | FP rate | true positives | enclosure | "
         "gap median (mm) | gap p95 (mm) | configs FP rate |",
@@ -121,7 +162,8 @@ def markdown(result: ValidationResult, gap_png: str, fp_png: str) -> str:
     lines.append("")
     for name, f in result.fits.items():
         if not f.passed:
-            lines.append(f"**{name} failed**: {f.false_negatives} false negatives, {f.vertices_outside} vertices "
+            lines.append(f"**{name} failed**: {f.false_negatives} false negatives, {f.missed_switched_off} "
+                         f"configurations with a collision through a switched-off pair, {f.vertices_outside} vertices "
                          f"outside their shapes ({', '.join(f.links_outside) or 'none'}), "
                          f"{f.distance_violations} distances above the hull distance.")
     lines += ["", "## Distance gaps", "", f"![distance gaps]({gap_png})", "",
@@ -161,4 +203,5 @@ def write_report(result: ValidationResult, directory: str | os.PathLike) -> dict
     return paths
 
 
-__all__ = ["false_positive_chart", "gap_histogram", "markdown", "write_report"]
+__all__ = ["false_positive_chart", "free_rejection_section", "gap_histogram", "markdown", "switched_off_section",
+           "write_report"]

@@ -134,9 +134,32 @@ def test_upper_bound_is_clopper_pearson():
 
 
 # -- SRDFs ----------------------------------------------------------------------------------------
-def test_known_unsafe_srdf_warns(load_cached):
-    with pytest.warns(UnsafeSRDFWarning, match="arm_left_5_link–wrist_left_ft_link"):
-        srdf_disabled_pairs(load_cached("talos"))
+def test_known_unsafe_srdf_warns_once_at_load(load_cached):
+    with pytest.warns(UnsafeSRDFWarning, match="arm_left_5_link–wrist_left_ft_link.*keeps them active"):
+        robot = load_robot("talos")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UnsafeSRDFWarning)
+        srdf_disabled_pairs(robot), default_pairs(robot)  # already warned for this robot and file
+
+
+@pytest.mark.parametrize("name", ["panda", "ur5"])
+def test_default_pairs_keep_the_known_colliding_srdf_pairs_active(load_cached, name):
+    # fails on the old default_pairs, which followed the SRDF: panda_link5–panda_hand/link7 off
+    from elcaps.fitting.fit import default_pairs as fit_default_pairs
+    from elcaps.pairs import srdf_unsafe_pairs
+
+    robot = load_cached(name)
+    unsafe = srdf_unsafe_pairs(robot)
+    assert unsafe and set(unsafe) <= set(srdf_disabled_pairs(robot))
+    active = default_pairs(robot)
+    assert set(unsafe) <= set(active) and fit_default_pairs(robot) == active  # what fit(robot) uses
+    accepted = default_pairs(robot, accept_srdf=True)
+    assert not set(unsafe) & set(accepted) and set(active) - set(accepted) == set(unsafe)
+    if name == "panda":
+        assert {("panda_link5", "panda_hand"), ("panda_link5", "panda_link7")} <= set(active)
+    # the kept pairs really collide on the meshes (coal, fresh sample)
+    hits = mesh_collisions(robot, unsafe, robot.random_configurations(600, seed=5))
+    assert hits.any(axis=0).all()
 
 
 def test_another_robots_srdf_is_an_error(load_cached):

@@ -247,7 +247,7 @@ def test_paper_method_agrees_away_from_contact(talos, kinds):
     """The paper's decision equals the exact one where no pair is within 5 mm of contact."""
     body = make_body(talos, kinds, scale=0.5)
     exact, paper = Checker(talos, body), Checker(talos, body, method="paper")
-    q = talos.random_configurations(300, seed=19)
+    q = talos.random_configurations(1500, seed=19)  # (default pairs may include always-near ones)
     clear = (np.abs(exact.distances(q)) > 0.005).all(axis=1)
     assert clear.sum() > 50
     np.testing.assert_array_equal(paper.in_collision(q)[clear], exact.in_collision(q)[clear])

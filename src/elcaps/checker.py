@@ -108,18 +108,19 @@ class Checker:
         by_link: dict[str, list[int]] = {}
         for s, link in enumerate(shape_links):
             by_link.setdefault(link, []).append(s)
-        round_pairs, general_pairs = [], []
-        for p, (la, lb) in enumerate(self.pairs):
-            for sa in by_link[la]:
-                for sb in by_link[lb]:
-                    is_round = shape_kind[sa] <= CAPSULE and shape_kind[sb] <= CAPSULE
-                    (round_pairs if is_round else general_pairs).append((sa, sb, p))
+        round_pairs: list[tuple[int, int, int]] = []
+        general_pairs: list[tuple[int, int, int]] = []
+        for k, (la, lb) in enumerate(self.pairs):
+            for ia in by_link[la]:
+                for ib in by_link[lb]:
+                    is_round = shape_kind[ia] <= CAPSULE and shape_kind[ib] <= CAPSULE
+                    (round_pairs if is_round else general_pairs).append((ia, ib, k))
         sp = np.array(round_pairs + general_pairs, dtype=np.int64).reshape(-1, 3)
         need_world = np.zeros(len(kinds), dtype=np.bool_)
         if method == "paper":
             need_world[:] = True
-        for sa, sb, _ in general_pairs:
-            need_world[sa] = need_world[sb] = True
+        for ia, ib, _ in general_pairs:
+            need_world[ia] = need_world[ib] = True
 
         self._n_round = len(round_pairs)
         # one round shape pair per link pair, in order: distances go straight to the output
@@ -283,13 +284,13 @@ class Checker:
         return np.ascontiguousarray(Q[0])
 
 
-def _check_cutoff(cutoff: float) -> float:
+def _check_cutoff(cutoff: object) -> float:
     """The cutoff as a float: a non-negative number of metres (``inf`` allowed: no cutoff)."""
     expected = "a non-negative number of metres (or None)"
     if isinstance(cutoff, bool):
         raise InvalidValueError("cutoff", cutoff, expected)
     try:
-        c = float(cutoff)
+        c = float(cutoff)  # type: ignore[arg-type]  # (any object: a TypeError is caught)
     except (TypeError, ValueError):
         raise InvalidValueError("cutoff", cutoff, expected) from None
     if not c >= 0.0:  # negative or NaN

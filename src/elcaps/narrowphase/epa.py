@@ -58,29 +58,34 @@ def _set_face(f, i, j, k, V, F, FN, FO, alive):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _neighbour(f, e, F, alive, nf):
-    """The live face across edge ``e`` of face ``f`` (the one holding the reversed edge), or -1."""
-    i = F[f, e]
-    j = F[f, (e + 1) % 3]
-    for g in range(nf):
-        if g == f or not alive[g]:
-            continue
-        for e2 in range(3):
-            if F[g, e2] == j and F[g, (e2 + 1) % 3] == i:
-                return g
-    return -1
+def _link_all(F, FA, alive, nf):
+    """Face adjacency ``FA[f, e]`` (the face across edge ``e`` of ``f``) of every live face, by
+    search (used once, for the starting tetrahedron)."""
+    for f in range(nf):
+        for e in range(3):
+            FA[f, e] = -1
+            if not alive[f]:
+                continue
+            i = F[f, e]
+            j = F[f, (e + 1) % 3]
+            for g in range(nf):
+                if g != f and alive[g]:
+                    for e2 in range(3):
+                        if F[g, e2] == j and F[g, (e2 + 1) % 3] == i:
+                            FA[f, e] = g
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _add_point(nv, V, F, FN, FO, alive, nf, eps, vis, edges, start, seen):
+def _add_point(nv, V, F, FN, FO, FA, alive, nf, eps, vis, edges, start, seen, vstart, vend):
     """Insert vertex ``nv`` (already stored in V) into the hull. Returns (new nf, ok).
 
-    The faces that see the point are found by a flood fill over face adjacency from ``start``
-    (a face the point is known to lie above, or -1 to take the face it is farthest above), so that
-    the removed region is connected and its boundary (the horizon) is one closed loop, even when
-    the point is nearly coplanar with several faces (flat-capped shapes make large flat regions
-    of ``A - B``): a test of every face against ``eps`` on its own can pick faces on both sides of
-    a nearly flat region and leave a hull with holes, whose offsets are then not lower bounds.
+    The faces that see the point are found by a flood fill over the face adjacency ``FA`` from
+    ``start`` (a face the point lies above, or -1 to take the face it is farthest above), so that the
+    removed region is connected and its boundary (the horizon) one closed loop, even when the point
+    is nearly coplanar with several faces (flat-capped shapes make large nearly flat regions of
+    ``A - B``): testing every face against ``eps`` on its own picked faces on both sides of such a
+    region and left a hull with holes, whose offsets were then no bounds (issue 12). A horizon that
+    is not one simple loop (a vertex starting two of its edges) is refused: (nf, False), hull intact.
     """
     px, py, pz = V[nv, 0], V[nv, 1], V[nv, 2]
     if start < 0:
@@ -95,35 +100,44 @@ def _add_point(nv, V, F, FN, FO, alive, nf, eps, vis, edges, start, seen):
             return nf, False
     elif not FN[start, 0] * px + FN[start, 1] * py + FN[start, 2] * pz - FO[start] > eps:
         return nf, False
-    for f in range(nf):
-        seen[f] = False
     nvis = 1
     vis[0] = start
     seen[start] = True
     q = 0
-    ne = 0
     while q < nvis:
         f = vis[q]
         q += 1
         for e in range(3):
-            g = _neighbour(f, e, F, alive, nf)
-            if g >= 0 and seen[g]:
-                continue
-            if g >= 0 and FN[g, 0] * px + FN[g, 1] * py + FN[g, 2] * pz - FO[g] > eps:
+            g = FA[f, e]
+            if g >= 0 and not seen[g] and FN[g, 0] * px + FN[g, 1] * py + FN[g, 2] * pz - FO[g] > eps:
                 seen[g] = True
                 vis[nvis] = g
                 nvis += 1
+    ne = 0
+    simple = True
     for q in range(nvis):  # horizon: edges of visible faces whose neighbour is not visible
         f = vis[q]
         for e in range(3):
-            g = _neighbour(f, e, F, alive, nf)
+            g = FA[f, e]
             if g < 0 or not seen[g]:
-                edges[ne, 0] = F[f, e]
+                i = F[f, e]
+                if vstart[i] >= 0:
+                    simple = False
+                vstart[i] = 0
+                edges[ne, 0] = i
                 edges[ne, 1] = F[f, (e + 1) % 3]
+                edges[ne, 2] = g
                 ne += 1
+    for q in range(ne):
+        vstart[edges[q, 0]] = -1
+    if not simple or ne < 3:
+        for q in range(nvis):
+            seen[vis[q]] = False
+        return nf, False
     for q in range(nvis):
         alive[vis[q]] = False
         FO[vis[q]] = np.inf
+        seen[vis[q]] = False
     # reuse dead slots first
     slot = 0
     for q in range(ne):
@@ -131,10 +145,26 @@ def _add_point(nv, V, F, FN, FO, alive, nf, eps, vis, edges, start, seen):
             slot += 1
         if slot >= _MAX_FACES:
             return nf, False
-        _set_face(slot, edges[q, 0], edges[q, 1], nv, V, F, FN, FO, alive)
+        i, j, g = edges[q, 0], edges[q, 1], edges[q, 2]
+        _set_face(slot, i, j, nv, V, F, FN, FO, alive)
+        FA[slot, 0] = g
+        if g >= 0:
+            for e2 in range(3):
+                if F[g, e2] == j and F[g, (e2 + 1) % 3] == i:
+                    FA[g, e2] = slot
+        vstart[i] = slot
+        vend[j] = slot
+        edges[q, 2] = slot
         if slot >= nf:
             nf = slot + 1
         slot += 1
+    for q in range(ne):  # the new faces around the new vertex
+        i, j, f = edges[q, 0], edges[q, 1], edges[q, 2]
+        FA[f, 1] = vstart[j]  # across (j, nv): the new face on the horizon edge starting at j
+        FA[f, 2] = vend[i]  # across (nv, i): the one on the horizon edge ending at i
+    for q in range(ne):
+        vstart[edges[q, 0]] = -1
+        vend[edges[q, 1]] = -1
     return nf, True
 
 
@@ -154,8 +184,11 @@ def epa(pa, core_a, pb, core_b, wa, wb, normal):
     FO = np.empty(_MAX_FACES)
     alive = np.zeros(_MAX_FACES, dtype=np.bool_)
     vis = np.empty(_MAX_FACES, dtype=np.int64)
-    edges = np.empty((_MAX_FACES, 2), dtype=np.int64)
+    edges = np.empty((_MAX_FACES, 3), dtype=np.int64)
     seen = np.zeros(_MAX_FACES, dtype=np.bool_)
+    FA = np.empty((_MAX_FACES, 3), dtype=np.int64)
+    vstart = np.full(EPA_MAX_VERTS, -1, dtype=np.int64)
+    vend = np.full(EPA_MAX_VERTS, -1, dtype=np.int64)
     scale = shape_scale(pa, core_a) + shape_scale(pb, core_b)
     eps = 1e-13 * scale
     # starting directions: the _ND axis / corner / edge directions of a cube
@@ -239,13 +272,14 @@ def epa(pa, core_a, pb, core_b, wa, wb, normal):
         _set_face(3, 2, 3, 0, V, F, FN, FO, alive)
     nf = 4
     nv = 4
+    _link_all(F, FA, alive, nf)
     for q in range(4, _ND):
         if nv != q:
             for k in range(3):
                 V[nv, k] = V[q, k]
                 VA[nv, k] = VA[q, k]
                 VB[nv, k] = VB[q, k]
-        nf, ok = _add_point(nv, V, F, FN, FO, alive, nf, eps, vis, edges, -1, seen)
+        nf, ok = _add_point(nv, V, F, FN, FO, FA, alive, nf, eps, vis, edges, -1, seen, vstart, vend)
         if ok:
             nv += 1
     gap = np.inf
@@ -277,7 +311,7 @@ def epa(pa, core_a, pb, core_b, wa, wb, normal):
         V[nv, 0], V[nv, 1], V[nv, 2] = wx, wy, wz
         VA[nv, 0], VA[nv, 1], VA[nv, 2] = ax, ay, az
         VB[nv, 0], VB[nv, 1], VB[nv, 2] = bx, by, bz
-        nf, ok = _add_point(nv, V, F, FN, FO, alive, nf, eps, vis, edges, fbest, seen)
+        nf, ok = _add_point(nv, V, F, FN, FO, FA, alive, nf, eps, vis, edges, fbest, seen, vstart, vend)
         if not ok:
             break
         nv += 1

@@ -17,7 +17,12 @@ all other pairs             GJK on the support functions (:mod:`.gjk`); spheres 
 
 Tolerances: GJK stops when its duality gap is ≤ 1e-11 m (cap 256 iterations); EPA stops when the
 gap between its lower bound (face offset) and upper bound (support value) is ≤ 1e-11 m (cap 400
-polytope vertices).
+polytope vertices).  An EPA that ends without that certificate returns its upper bound of the depth (a
+signed distance never above the true one).
+
+Numba's on-disk cache keys each function on its own file only: after a change to a callee in
+another file (``epa.py``, ``segment.py``), delete the ``__pycache__/*.nbi``/``*.nbc`` files, or the
+cached callers keep the old code.
 """
 
 from __future__ import annotations

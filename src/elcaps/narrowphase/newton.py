@@ -28,7 +28,7 @@ import numpy as np
 from numba import njit
 
 from .segment import axis_segment
-from .segment import segment_segment_params as _seg_params
+from .segment import segment_segment_params as _seg_params  # (the one segment–segment kernel)
 
 NEWTON_TOL = 1e-11
 NEWTON_MAX_ITER = 12

@@ -32,9 +32,13 @@ def run(argv: list[str], capsys) -> tuple[int, str, str]:
 
 
 def one_line_error(err: str, *needles: str) -> str:
-    """The single stderr line, checked: no traceback, mentions every needle."""
+    """The single stderr error line, checked: no traceback, mentions every needle.
+
+    One-line library warnings (``elcaps CMD: warning: ...``, e.g. an SRDF known to switch off colliding
+    pairs) may come before it; each of them is one line too.
+    """
     assert "Traceback" not in err, err
-    lines = err.strip().splitlines()
+    lines = [line for line in err.strip().splitlines() if ": warning: " not in line]
     assert len(lines) == 1, err
     line = lines[0]
     assert line.startswith("elcaps"), line

@@ -226,7 +226,9 @@ def test_cli_flags_in_messages(data_dir, capsys, tmp_path):
     urdf = str(data_dir / "pairs_gap.urdf")
     assert main(["pairs", urdf, "--default-config", "nope", "--no-progress"]) == 2
     assert "--default-config" in capsys.readouterr().err
-    assert main(["pairs", urdf, "--samples", "-3"]) == 2 and "--samples" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_info:  # argparse's type= rule: one line, status 2
+        main(["pairs", urdf, "--samples", "-3"])
+    assert exit_info.value.code == 2 and "--samples" in capsys.readouterr().err
     assert main(["pairs", urdf, "--always-fraction", "2"]) == 2 and "--always-fraction" in capsys.readouterr().err
     assert main(["pairs", urdf, "--srdf-out", str(tmp_path), "--samples", "5"]) == 2
     assert "--srdf-out" in capsys.readouterr().err

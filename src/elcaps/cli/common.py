@@ -172,6 +172,10 @@ def add_robot_argument(parser: argparse.ArgumentParser, optional: bool = False, 
     parser.add_argument("--package-dir", action="append", default=None, metavar="DIR",
                         help="extra folder for package:// URIs (repeatable)")
     parser.add_argument("--srdf", default=None, metavar="FILE", help="SRDF file (known robots have one)")
+    if not any("--accept-srdf" in a.option_strings for a in parser._actions):
+        parser.add_argument("--accept-srdf", action="store_true",
+                            help="switch off every pair the SRDF disables, even those known to collide on the "
+                                 "meshes (default: such pairs stay active)")
 
 
 SHIPPED_HELP = "; 'shipped': the model elcaps ships for talos, g1, panda, ur5"
@@ -193,7 +197,8 @@ def add_json_argument(parser: argparse.ArgumentParser) -> None:
 def load_robot_from_args(args: argparse.Namespace):
     from ..robot import load_robot
 
-    return load_robot(args.robot, package_dirs=args.package_dir, srdf=args.srdf)
+    return load_robot(args.robot, package_dirs=args.package_dir, srdf=args.srdf,
+                      accept_srdf=bool(getattr(args, "accept_srdf", False)))
 
 
 def to_jsonable(obj: Any) -> Any:

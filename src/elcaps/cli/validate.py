@@ -9,20 +9,14 @@ from .common import (
     SHIPPED_HELP,
     add_json_argument,
     add_robot_argument,
+    check_output_dir,
     format_table,
     model_file,
+    non_negative_int,
+    positive_int,
     print_json,
+    seed,
 )
-
-
-def _count(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0: {value}")
-    return value
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -35,18 +29,16 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "or a "
                     "collision on the meshes of a switched-off pair not in contact by design) or an "
                     "enclosure failure is found.")
-    add_robot_argument(p)
+    add_robot_argument(p)  # also --accept-srdf: follow the SRDF exactly and do not fail on its switched-off pairs
     p.add_argument("--model", default=None, metavar="FILE",
                    help="model file to validate (default: fit one, auto)" + SHIPPED_HELP)
-    p.add_argument("--samples", type=_count, default=5000, metavar="N", help="random configurations (default 5000)")
-    p.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the configurations (default 0)")
-    p.add_argument("--distance-samples", type=_count, default=500, metavar="M",
+    p.add_argument("--samples", type=positive_int, default=5000, metavar="N",
+                   help="random configurations (default 5000)")
+    p.add_argument("--seed", type=seed, default=0, metavar="S", help="seed of the configurations (default 0)")
+    p.add_argument("--distance-samples", type=non_negative_int, default=500, metavar="M",
                    help="configurations with distances against the meshes' convex hulls (default 500)")
-    p.add_argument("--mesh-distance-samples", type=_count, default=0, metavar="K",
+    p.add_argument("--mesh-distance-samples", type=non_negative_int, default=0, metavar="K",
                    help="configurations with distances against the meshes themselves (slow; default 0)")
-    p.add_argument("--accept-srdf", action="store_true",
-                   help="follow the SRDF's disabled pairs exactly (also those known to collide on the meshes) and "
-                        "do not fail on collisions of switched-off pairs (they are still counted)")
     p.add_argument("--no-capsule", action="store_true", help="skip the circular-capsule comparison fit")
     p.add_argument("--report", default=None, metavar="DIR",
                    help="write validation.md, validation.json and PNG charts into DIR")
@@ -57,11 +49,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..body import BodyModel
-    from ..errors import InvalidValueError
     from ..validate import validate
 
-    if args.samples < 1:
-        raise InvalidValueError("--samples", args.samples, "at least 1")
+    if args.report:
+        check_output_dir(args.report, "--report")
     from ..robot import load_robot
 
     robot = load_robot(args.robot, package_dirs=args.package_dir, srdf=args.srdf, accept_srdf=args.accept_srdf)

@@ -8,7 +8,9 @@ Robustness (segment–segment): the line–line parameters are computed from the
 the ``ε/sin² θ`` of the textbook ``(b f - c e)/(a e - b²)``; the segments are treated as parallel
 only when ``|n|² ≤ 1e-24 · |d1|² |d2|²`` (``sin θ ≤ 1e-12``), a threshold relative to the segment
 lengths, and then the exact parallel rule (project an end point, clamp, re-project) is used. A
-segment is a point when its squared length is below ``1e-30 m²`` or ``1e-24`` times the other's.
+segment is a point when its squared length is below ``1e-30 m²``. Compared with the textbook form,
+the cross products cost the checker's capsule distances about 12 % (Talos, 887 pairs, one thread:
+6.0 -> 6.8 µs per configuration).
 """
 
 from __future__ import annotations
@@ -57,15 +59,13 @@ def segment_params_core(rx, ry, rz, d1x, d1y, d1z, d2x, d2y, d2z, a, e, inv_a, i
     checker's loop over pairs is SIMD-vectorised. This is the one segment–segment kernel of elcaps:
     :func:`segment_segment_params` and the checker's round pairs (:mod:`elcaps.batch`) both call it.
 
-    A segment is a point when its squared length is ``<= 1e-30 m²`` or ``<= 1e-24`` times the
-    other's (its inverse is then taken as 0, which gives it the parameter 0); the segments are
-    parallel when ``|d1 × d2|² <= 1e-24 |d1|² |d2|²`` (then s starts at 0). Otherwise ``s`` starts at
+    A segment is a point when its squared length is ``<= 1e-30 m²`` (its inverse is then 0, which
+    gives it the parameter 0); the segments are parallel when ``|d1 × d2|² <= 1e-24 |d1|² |d2|²``
+    (then s starts at 0, and the two clamped steps give the exact parallel minimiser). Otherwise ``s`` starts at
     the lines' stationary point from cross products. Then t = clamp(t(s)), s = clamp(s(t)), an
     exact coordinate-descent step that reaches the minimiser over the unit square from the
     lines' optimum (Ericson's clamping cases, without branches).
     """
-    inv_a = inv_a if a > PARALLEL_SIN2 * e else 0.0
-    inv_e = inv_e if e > PARALLEL_SIN2 * a else 0.0
     b = d1x * d2x + d1y * d2y + d1z * d2z
     c = d1x * rx + d1y * ry + d1z * rz
     f = d2x * rx + d2y * ry + d2z * rz
@@ -77,7 +77,7 @@ def segment_params_core(rx, ry, rz, d1x, d1y, d1z, d2x, d2y, d2z, a, e, inv_a, i
     wx = ry * d2z - rz * d2y
     wy = rz * d2x - rx * d2z
     wz = rx * d2y - ry * d2x
-    ok = nn > PARALLEL_SIN2 * a * e and inv_a > 0.0 and inv_e > 0.0
+    ok = nn > PARALLEL_SIN2 * a * e
     s = -(wx * nx + wy * ny + wz * nz) / nn if ok else 0.0
     s = min(max(s, 0.0), 1.0)
     t = min(max((b * s + f) * inv_e, 0.0), 1.0)

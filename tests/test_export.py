@@ -249,3 +249,23 @@ def test_mjcf_excludes_exactly_the_inactive_pairs():
     ours = np.asarray(Checker(robot, fewer).in_collision(q))
     assert np.array_equal(_mujoco_hits(robot, fewer, q), ours)
     assert mujoco.MjModel.from_xml_string(mjcf_text(robot, fewer)).nexclude > 0
+
+
+# -- SRDF and the command line ----------------------------------------------------------------------
+def test_cli_export_srdf_round_trips_the_active_pairs(tmp_path, capsys):
+    from elcaps.cli.main import main
+    from elcaps.pairs import default_pairs
+    from elcaps.robot import load_robot
+
+    robot, body = _fitted("shipped")
+    out = tmp_path / "panda.srdf"
+    assert main(["export", "panda", "--model", "shipped", "--to", "srdf", "-o", str(out)]) == 0
+    again = load_robot("panda", srdf=out, accept_srdf=True)
+    assert sorted(map(sorted, default_pairs(again))) == sorted(map(sorted, body.pairs))
+    assert main(["export", "panda", "--model", "shipped", "--to", "mjcf", "-o", str(tmp_path / "p.xml")]) == 0
+    assert main(["export", "panda", "--model", "shipped", "--to", "urdf", "-o", str(tmp_path / "p.urdf")]) == 0
+    assert len(list((tmp_path / "p_meshes").iterdir())) == len(body.shapes)
+    assert "within" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as exc:
+        main(["export", "panda", "--to", "step", "-o", str(tmp_path / "x")])
+    assert exc.value.code == 2

@@ -30,7 +30,7 @@ from collections.abc import Sequence
 from ..errors import ElcapsError
 
 # Subcommand modules, in the order ``elcaps --help`` lists them.
-COMMAND_MODULES = ("demo", "fit", "check", "pairs", "validate", "workspace", "bench", "render")
+COMMAND_MODULES = ("demo", "fit", "check", "pairs", "validate", "workspace", "bench", "render", "export", "view")
 
 EXIT_BAD_INPUT = 2
 EXIT_BROKEN_PIPE = 1

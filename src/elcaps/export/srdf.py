@@ -1,0 +1,34 @@
+"""An SRDF whose ``<disable_collisions>`` switch off every link pair a model does not check."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from ..body import BodyModel
+from ..srdf import srdf_text
+
+
+def inactive_pairs(robot, body: BodyModel) -> dict[tuple[str, str], str]:
+    """Every pair of the robot's collision links that ``body`` does not check, with a reason:
+    ``Adjacent`` (joined by a joint), ``NoShape`` (a link without a fitted shape) or ``NotActive``."""
+    from ..pairs import adjacent_pairs, all_pairs
+
+    active = {frozenset(p) for p in body.pairs}
+    adjacent = {frozenset(p) for p in adjacent_pairs(robot)}
+    with_shapes = set(body.links)
+    out = {}
+    for a, b in all_pairs(robot):
+        key = frozenset((a, b))
+        if key in active:
+            continue
+        out[(a, b)] = ("Adjacent" if key in adjacent else
+                       "NoShape" if a not in with_shapes or b not in with_shapes else "NotActive")
+    return out
+
+
+def export_srdf(robot, body: BodyModel, path: str | os.PathLike) -> Path:
+    """Write the SRDF of :func:`inactive_pairs` atomically; loading it back gives ``body.pairs``."""
+    from ..atomic import atomic_write_text
+
+    return atomic_write_text(path, srdf_text(robot.name, inactive_pairs(robot, body)))

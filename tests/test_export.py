@@ -123,7 +123,7 @@ def test_urdf_round_trip_distances_equal_elcaps_on_capsules_and_spheres(tmp_path
 
 
 def test_urdf_keeps_visuals_and_replaces_collisions(tmp_path):
-    robot, body, again, gm, link_of, out = _reloaded(tmp_path, "capsule")
+    robot, body, _again, _gm, _link_of, out = _reloaded(tmp_path, "capsule")
     before, after = ET.parse(robot.urdf_path).getroot(), ET.parse(out.urdf).getroot()
     assert ([m.get("filename") for m in before.iter("mesh") if m in set(before.iterfind(".//visual//mesh"))]
             == [m.get("filename") for m in after.iterfind(".//visual//mesh")])
@@ -257,7 +257,7 @@ def test_cli_export_srdf_round_trips_the_active_pairs(tmp_path, capsys):
     from elcaps.pairs import default_pairs
     from elcaps.robot import load_robot
 
-    robot, body = _fitted("shipped")
+    _robot, body = _fitted("shipped")
     out = tmp_path / "panda.srdf"
     assert main(["export", "panda", "--model", "shipped", "--to", "srdf", "-o", str(out)]) == 0
     again = load_robot("panda", srdf=out, accept_srdf=True)

@@ -15,11 +15,11 @@ import pinocchio as pin
 import pytest
 
 from elcaps.body import BodyModel
-from elcaps.checker import Checker
+from elcaps.check.checker import Checker
 from elcaps.export import enclosing_mesh, enclosing_tolerance, shape_tolerances, to_geometry_model
 from elcaps.export.urdf import export_urdf
-from elcaps.robot_files import shipped_model_path
-from elcaps.shapes import Ellipsoid, EllipticalCapsule
+from elcaps.geometry.shapes import Ellipsoid, EllipticalCapsule
+from elcaps.robot.files import shipped_model_path
 
 ROT = np.array([[0.36, 0.48, -0.8], [-0.8, 0.6, 0.0], [0.48, 0.64, 0.6]])
 MESHED = [Ellipsoid([0.1, 0, 0], ROT, [0.1, 0.05, 0.02]), EllipticalCapsule([0, 0, 0.1], ROT, 0.1, 0.04, 0.03, 0.2),
@@ -29,7 +29,7 @@ MESHED = [Ellipsoid([0.1, 0, 0], ROT, [0.1, 0.05, 0.02]), EllipticalCapsule([0, 
 @functools.cache
 def _fitted(mode: str):
     from elcaps.fitting import fit
-    from elcaps.robot import load_robot
+    from elcaps.robot.model import load_robot
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -93,8 +93,8 @@ def test_enclosing_mesh_contains_the_shape_and_stays_within_the_bound(shape, sub
 
 # -- URDF --------------------------------------------------------------------------------------------
 def _reloaded(tmp_path, mode, **kwargs):
-    from elcaps.bench import mesh_geometry_model
-    from elcaps.robot import load_robot
+    from elcaps.robot.model import load_robot
+    from elcaps.tools.bench import mesh_geometry_model
 
     robot, body = _fitted(mode)
     out = export_urdf(robot, body, tmp_path / "panda_elcaps.urdf", **kwargs)
@@ -254,8 +254,8 @@ def test_mjcf_excludes_exactly_the_inactive_pairs():
 # -- SRDF and the command line ----------------------------------------------------------------------
 def test_cli_export_srdf_round_trips_the_active_pairs(tmp_path, capsys):
     from elcaps.cli.main import main
-    from elcaps.pairs import default_pairs
-    from elcaps.robot import load_robot
+    from elcaps.robot.model import load_robot
+    from elcaps.robot.structure import default_pairs
 
     _robot, body = _fitted("shipped")
     out = tmp_path / "panda.srdf"

@@ -6,13 +6,13 @@ import os
 from pathlib import Path
 
 from ..body import BodyModel
-from ..srdf import srdf_text
+from ..robot.srdf import srdf_text
 
 
 def inactive_pairs(robot, body: BodyModel) -> dict[tuple[str, str], str]:
     """Every pair of the robot's collision links that ``body`` does not check, with a reason:
     ``Adjacent`` (joined by a joint), ``NoShape`` (a link without a fitted shape) or ``NotActive``."""
-    from ..pairs import adjacent_pairs, all_pairs
+    from ..robot.structure import adjacent_pairs, all_pairs
 
     active = {frozenset(p) for p in body.pairs}
     adjacent = {frozenset(p) for p in adjacent_pairs(robot)}
@@ -29,6 +29,6 @@ def inactive_pairs(robot, body: BodyModel) -> dict[tuple[str, str], str]:
 
 def export_srdf(robot, body: BodyModel, path: str | os.PathLike) -> Path:
     """Write the SRDF of :func:`inactive_pairs` atomically; loading it back gives ``body.pairs``."""
-    from ..atomic import atomic_write_text
+    from .._io import atomic_write_text
 
     return atomic_write_text(path, srdf_text(robot.name, inactive_pairs(robot, body)))

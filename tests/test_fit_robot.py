@@ -67,7 +67,7 @@ def test_talos_hull_points_inside(talos, talos_auto):
 def test_talos_half_sitting_is_collision_free(talos, talos_auto):
     q = talos.reference_configuration("half_sitting")
     dist = pair_distances(talos, talos_auto, q)
-    assert len(dist) == len(talos_auto.pairs) == 887
+    assert len(dist) == len(talos_auto.pairs) == len(default_pairs(talos))  # 887 SRDF pairs + 7 kept active
     worst = min(dist, key=dist.get)
     assert dist[worst] > 0, (worst, dist[worst])
     # the tight spots of the posture are really tested
@@ -265,7 +265,9 @@ def test_cli_fit_json(tmp_path, capsys):
 def test_cli_fit_bad_input(tmp_path, capsys):
     from elcaps.cli.main import main
 
-    assert main(["fit", "ur5", "-o", str(tmp_path / "x.json"), "--margin", "-1"]) == 2
+    with pytest.raises(SystemExit) as exc:  # argparse's type= rule: one line, status 2
+        main(["fit", "ur5", "-o", str(tmp_path / "x.json"), "--margin", "-1"])
+    assert exc.value.code == 2
     err = capsys.readouterr().err
     assert "margin" in err and "Traceback" not in err
     assert main(["fit", "no_such_robot", "-o", str(tmp_path / "x.json")]) == 2
@@ -283,5 +285,7 @@ def test_cli_fit_refine(tmp_path, capsys):
     assert body.fit["refine"] == doc["fit"]["refine"]
     for link in robot.links:
         assert bool(np.all(union_contains(body.shapes_of(link), robot.vertices(link)))), link
-    assert main(["fit", "panda", "-o", str(out), "--refine", "-1"]) == 2
+    with pytest.raises(SystemExit) as exc:
+        main(["fit", "panda", "-o", str(out), "--refine", "-1"])
+    assert exc.value.code == 2
     assert "refine" in capsys.readouterr().err

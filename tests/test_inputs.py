@@ -286,7 +286,7 @@ def test_identity_detects_moved_added_and_removed_geometry(tmp_path, data_dir):
 def test_old_model_without_identity_loads_and_says_the_check_was_skipped(tmp_path, load_cached):
     panda = load_cached("panda")
     doc = _panda_doc()
-    assert "urdf_identity" not in doc
+    doc.pop("urdf_identity", None)  # the shipped models are stamped now: make an old-style file
     path = tmp_path / "old.json"
     path.write_text(json.dumps(doc))
     with pytest.warns(ElcapsWarning, match="records no urdf_identity"):

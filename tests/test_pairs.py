@@ -130,11 +130,11 @@ def test_default_pairs_with_fixture_srdf(data_dir, fixture_robot, tmp_path):
     robot = fixture_robot("tree")
     disabled = {("torso", "head"): "Adjacent", ("left_arm", "slider"): "Never", ("imu", "torso"): "Never"}
     srdf = write_srdf(tmp_path / "tree.srdf", "pairs_tree", disabled)
-    with_srdf = load_robot(data_dir / "pairs_tree.urdf", srdf=srdf)
+    with pytest.warns(SRDFNameWarning, match="imu"):  # a link the URDF does not have: said once, at load
+        with_srdf = load_robot(data_dir / "pairs_tree.urdf", srdf=srdf)
     # the SRDF leaves adjacent pairs on: they are off anyway (an adjacent pair's meshes touch)
     off = {("torso", "head"), ("slider", "left_arm")} | set(rigid_pairs(robot)) | set(adjacent_pairs(robot))
-    with pytest.warns(SRDFNameWarning, match="imu"):  # a link the URDF does not have
-        assert default_pairs(with_srdf) == [p for p in all_pairs(robot) if p not in off]
+    assert default_pairs(with_srdf) == [p for p in all_pairs(robot) if p not in off]
     assert set(default_pairs(with_srdf)) == pinocchio_link_pairs(with_srdf, srdf) - set(adjacent_pairs(robot))
 
 
@@ -372,7 +372,9 @@ def test_cli_text_and_bad_input(data_dir, capsys):
                "--drop-never", "--disable", "base", "tool", "--no-progress"])
     text = capsys.readouterr().out
     assert rc == 0 and "0 active" in text
-    assert main(["pairs", str(data_dir / "pairs_gap.urdf"), "--oracle", "meshes", "--samples", "-5"]) == 2
+    with pytest.raises(SystemExit) as exc:  # argparse's type= rule: one line, status 2
+        main(["pairs", str(data_dir / "pairs_gap.urdf"), "--oracle", "meshes", "--samples", "-5"])
+    assert exc.value.code == 2
     assert main(["pairs", str(data_dir / "pairs_gap.urdf"), "--oracle", "meshes", "--disable", "base", "x"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 2 and "Traceback" not in err

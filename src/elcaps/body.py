@@ -9,7 +9,7 @@ import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ._io import atomic_write_text
 from .errors import (
@@ -21,6 +21,9 @@ from .errors import (
     UnknownLinkError,
 )
 from .geometry.shapes import Shape, shape_from_dict
+
+if TYPE_CHECKING:
+    from .robot.model import Robot
 
 FORMAT = "elcaps.model/1"
 IDENTITY_TOLERANCE = 1e-6
@@ -79,15 +82,15 @@ class BodyModel:
 
     def with_pairs(self, pairs: Iterable[Sequence[str]]) -> BodyModel:
         """A copy with another active pair list."""
-        return BodyModel(self.robot, self.urdf, list(self.shapes), [tuple(p) for p in pairs],
+        return BodyModel(self.robot, self.urdf, list(self.shapes), [(a, b) for a, b in pairs],
                          dict(self.fit), dict(self.extra), self.urdf_identity)
 
-    def stamped(self, robot: Any) -> BodyModel:
+    def stamped(self, robot: Robot) -> BodyModel:
         """A copy recording ``robot``'s collision geometry (``urdf_identity``); fitters call this."""
         return BodyModel(self.robot, self.urdf, list(self.shapes), list(self.pairs), dict(self.fit),
                          dict(self.extra), robot.geometry_identity())
 
-    def check_robot(self, robot: Any, source: str = "<model>") -> str | None:
+    def check_robot(self, robot: Robot, source: str = "<model>") -> str | None:
         """Check the model belongs to ``robot``: its links, then its URDF's collision geometry.
 
         Raises :class:`UnknownLinkError` if a shape or pair names a link the robot lacks, and
@@ -209,7 +212,7 @@ class BodyModel:
 
     @classmethod
     def load(cls, path: str | os.PathLike, robot_links: Iterable[str] | None = None,
-             robot: Any = None) -> BodyModel:
+             robot: Robot | None = None) -> BodyModel:
         """Read a model file; with ``robot_links``, also check it names only those links; with
         ``robot``, run :meth:`check_robot` (links and collision geometry)."""
         p = Path(path)

@@ -80,7 +80,7 @@ def plot_cross_sections(path, cells: np.ndarray, grid: float, title: str, shapes
         sel = (cz >= ka) & (cz < ka + layers)
         if sel.any():
             _cell_image(ax, pts[sel, :2], grid, lo, hi, cmap="viridis", vmax=layers)
-        if hl is not None:
+        if hl is not None and hz is not None:
             sel = (hz >= ka) & (hz < ka + layers)
             if sel.any():
                 _cell_image(ax, hl[sel, :2], grid, lo, hi, cmap="autumn", vmax=None)

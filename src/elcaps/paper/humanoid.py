@@ -248,7 +248,7 @@ def link_shapes(torso: str = "elliptical", overrides: Mapping[str, float] | None
     o = np.zeros(3)
     shapes = [
         LinkShape("body", body),
-        LinkShape("shoulder_girdle", Ellipsoid(o, _WIDTH_Y, _girdle_radii(d))),
+        LinkShape("shoulder_girdle", Ellipsoid(o, _WIDTH_Y, np.array(_girdle_radii(d)))),
         LinkShape("neck", Capsule(o, neck_len * _Z, d["neck_radius"])),
         LinkShape("head", Sphere(o, d["head_radius"])),
     ]
@@ -410,7 +410,7 @@ def urdf_text(overrides: Mapping[str, float] | None = None, torso: str = "ellipt
         lines += [f'  <joint name="{j.name}" type="{j.kind}">',
                   f'    <parent link="{j.parent}"/><child link="{j.child}"/>',
                   f'    <origin xyz="{" ".join(_fmt(v) for v in j.xyz)}" rpy="0 0 0"/>']
-        if j.kind == "revolute":
+        if j.kind == "revolute" and j.limits_deg is not None:
             lo, hi = j.limits_deg
             lines += [f'    <axis xyz="{" ".join(_fmt(v) for v in j.axis)}"/>',
                       f'    <limit lower="{math.radians(lo)!r}" upper="{math.radians(hi)!r}" '

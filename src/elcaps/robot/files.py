@@ -133,22 +133,24 @@ def parse_urdf_tree(urdf: Path, package_dirs: list[str]) -> tuple[dict[str, str 
         raise MalformedURDFError(str(urdf), f"XML error: {exc}") from None
     if root.tag != "robot":
         raise MalformedURDFError(str(urdf), f"root element is <{root.tag}>, expected <robot>")
-    links = [el.get("name") for el in root.findall("link")]
-    if not links or any(not n for n in links):
+    names = [el.get("name") for el in root.findall("link")]
+    links = [n for n in names if n]
+    if not links or len(links) < len(names):
         raise MalformedURDFError(str(urdf), "no <link> elements, or a <link> without a name")
     parent: dict[str, str | None] = {n: None for n in links}
     joint_type: dict[str, str] = {}
     for joint in root.findall("joint"):
         p, c = joint.find("parent"), joint.find("child")
-        if p is None or c is None or p.get("link") not in parent or c.get("link") not in parent:
+        plink, clink = (None if p is None else p.get("link")), (None if c is None else c.get("link"))
+        if plink not in parent or clink not in parent or plink is None or clink is None:
             raise MalformedURDFError(str(urdf), f"joint {joint.get('name')!r} names a link that does not exist")
-        parent[c.get("link")] = p.get("link")
-        joint_type[c.get("link")] = joint.get("type", "")
+        parent[clink] = plink
+        joint_type[clink] = joint.get("type", "")
     for link in root.findall("link"):
         for mesh in link.findall("collision/geometry/mesh"):
             uri = mesh.get("filename", "")
             if resolve_uri(uri, urdf.parent, package_dirs) is None:
-                raise MissingMeshError(uri, link.get("name"))
+                raise MissingMeshError(uri, link.get("name", ""))
     return parent, joint_type
 
 

@@ -118,7 +118,7 @@ class MeshOracle:
                 req.gjk_convergence_criterion_type = coal.GJKConvergenceCriterionType.Absolute
                 req.gjk_tolerance = 1e-12
                 req.gjk_max_iterations = 1000
-        return self._hull_model, self._hull_data, self._hull_data_tight  # type: ignore[return-value]
+        return self._hull_model, self._hull_data, self._hull_data_tight
 
     # -- queries ---------------------------------------------------------------------------------
     def collisions(self, Q: np.ndarray, progress: Progress = _noop) -> np.ndarray:

@@ -32,9 +32,43 @@ def surface_grid(shape: Shape, n: int = 24) -> tuple[np.ndarray, np.ndarray, np.
     return world[..., 0], world[..., 1], world[..., 2]
 
 
+VIEWS: tuple[tuple[str, float, float], ...] = (("front", 0.0, 0.0), ("side", 0.0, -90.0), ("top", 90.0, -90.0))
+"""(title, elevation, azimuth) of the three orthographic views, in degrees (front looks along -x)."""
+
+SHAPE_COLORS = {"sphere": "#2ca02c", "capsule": "#1f77b4", "ellipsoid": "#9467bd", "elliptical_capsule": "#ff7f0e"}
+MESH_COLOR = (0.12, 0.12, 0.15, 0.8)
+COLLIDING_COLOR = "#d62728"
+
+
+def _mesh_triangles(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """(T, 3, 3) world triangles of the robot's collision meshes at ``q`` (primitives are skipped)."""
+    import pinocchio as pin
+
+    data, gdata = robot.model.createData(), pin.GeometryData(robot.collision_model)
+    pin.forwardKinematics(robot.model, data, q)
+    pin.updateGeometryPlacements(robot.model, data, robot.collision_model, gdata)
+    triangles = []
+    for gid, obj in enumerate(robot.collision_model.geometryObjects):
+        g = obj.geometry
+        if not hasattr(g, "tri_indices"):
+            continue
+        verts = np.asarray(g.vertices())
+        tris = np.asarray([[t[0], t[1], t[2]] for t in (g.tri_indices(i) for i in range(g.num_tris))], dtype=int)
+        oMg = gdata.oMg[gid]
+        triangles.append((verts @ oMg.rotation.T + oMg.translation)[tris])
+    return np.concatenate(triangles) if triangles else np.zeros((0, 3, 3))
+
+
 def render(robot: Robot, body: BodyModel, q: np.ndarray, path: str | os.PathLike,
-           title: str | None = None, views: tuple[tuple[float, float], ...] = ((15, -60), (15, 30))) -> Path:
-    """Draw the collision meshes (grey) and the fitted shapes (coloured) at ``q`` (nq,) into a PNG.
+           title: str | None = None, highlight: bool = False,
+           views: tuple[tuple[str, float, float], ...] = VIEWS) -> Path:
+    """Draw the collision meshes (dark) and the fitted shapes (translucent, a colour per kind) at
+    ``q`` (nq,) into a PNG: front, side and top orthographic views side by side, no axes, the
+    legend to the right of the views.
+
+    With ``highlight``, the shapes of the colliding link pairs are drawn red and the closest pair's
+    witness segment (from the point on one link to the point on the other) is drawn in black, its
+    distance in the legend.
 
     Written atomically: a temporary file renamed into place.
     """
@@ -44,53 +78,72 @@ def render(robot: Robot, body: BodyModel, q: np.ndarray, path: str | os.PathLike
     import matplotlib.pyplot as plt
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
+    q = np.asarray(q, dtype=np.float64)
     placements = robot.link_placements(q)
-    colors = {"sphere": "tab:green", "capsule": "tab:blue", "ellipsoid": "tab:purple",
-              "elliptical_capsule": "tab:orange"}
-    fig = plt.figure(figsize=(6 * len(views), 6.5))
-    triangles = []
-    import pinocchio as pin
+    tri = _mesh_triangles(robot, q)
+    red: set[str] = set()
+    closest = None
+    if highlight and body.pairs:
+        from .checker import Checker
 
-    data, gdata = robot.model.createData(), pin.GeometryData(robot.collision_model)
-    pin.forwardKinematics(robot.model, data, q)
-    pin.updateGeometryPlacements(robot.model, data, robot.collision_model, gdata)
-    for gid, obj in enumerate(robot.collision_model.geometryObjects):
-        g = obj.geometry
-        if not hasattr(g, "tri_indices"):
-            continue
-        verts = np.asarray(g.vertices())
-        tris = np.asarray([[t[0], t[1], t[2]] for t in (g.tri_indices(i) for i in range(g.num_tris))], dtype=int)
-        oMg = gdata.oMg[gid]
-        triangles.append((verts @ oMg.rotation.T + oMg.translation)[tris])
-    tri = np.concatenate(triangles) if triangles else np.zeros((0, 3, 3))
-    allpts = []
-    for k, (elev, azim) in enumerate(views):
-        ax = fig.add_subplot(1, len(views), k + 1, projection="3d")
-        if len(tri):
-            ax.add_collection3d(Poly3DCollection(tri, facecolor=(0.6, 0.6, 0.6, 0.35), edgecolor="none"))
-        for ls in body.shapes:
-            m = placements[ls.link]
-            world = ls.shape.transformed(m.rotation, m.translation)
-            X, Y, Z = surface_grid(world, 16)
-            allpts.append(np.stack([X.ravel(), Y.ravel(), Z.ravel()], axis=1))
-            ax.plot_surface(X, Y, Z, color=colors[world.kind], alpha=0.25, linewidth=0.2, edgecolor="k")
-        pts = np.vstack(allpts + [tri.reshape(-1, 3)]) if allpts or len(tri) else np.zeros((1, 3))
-        lo, hi = pts.min(axis=0), pts.max(axis=0)
-        mid, span = (lo + hi) / 2, (hi - lo).max() / 2
+        checker = Checker(robot, body)
+        dist, wa, wb, _ = checker.witnesses(q)
+        for k, (a, b) in enumerate(checker.pairs):
+            if dist[k] < 0:
+                red.update((a, b))
+        k = int(np.argmin(dist))
+        closest = (checker.pairs[k], float(dist[k]), wa[k], wb[k])
+    worlds = []
+    for ls in body.shapes:
+        m = placements[ls.link]
+        worlds.append((ls.link, ls.shape.transformed(m.rotation, m.translation)))
+    grids = [(link, w.kind, surface_grid(w, 14)) for link, w in worlds]
+    pts = [np.stack([X.ravel(), Y.ravel(), Z.ravel()], axis=1) for _, _, (X, Y, Z) in grids]
+    everything = np.vstack(pts + [tri.reshape(-1, 3)]) if pts or len(tri) else np.zeros((1, 3))
+    lo, hi = everything.min(axis=0), everything.max(axis=0)
+    mid, span = (lo + hi) / 2, (hi - lo).max() / 2 * 1.02
+
+    n = len(views)
+    legend_width = 0.21
+    fig = plt.figure(figsize=(3.6 * n + 2.6, 5.6), facecolor="white")
+    panel = (1.0 - legend_width) / n
+    for k, (name, elev, azim) in enumerate(views):
+        ax = fig.add_axes((k * panel, 0.0, panel, 0.88), projection="3d")
+        ax.set_proj_type("ortho")
+        ax.computed_zorder = False  # draw in the order added: shapes, meshes, then the witness segment
+        for link, kind, (X, Y, Z) in grids:
+            color = COLLIDING_COLOR if link in red else SHAPE_COLORS[kind]
+            ax.plot_surface(X, Y, Z, color=color, alpha=0.22 if link not in red else 0.5, linewidth=0,
+                            antialiased=False, shade=False)
+        if len(tri):  # over the shapes: dark meshes inside a translucent halo of their shapes
+            ax.add_collection3d(Poly3DCollection(tri, facecolor=MESH_COLOR, edgecolor="none"))
+        if closest is not None:
+            (_, _), d, a, b = closest
+            seg = np.vstack([a, b])
+            ax.plot(seg[:, 0], seg[:, 1], seg[:, 2], color="black", lw=2.2, marker="o", ms=4, zorder=10)
         ax.set_xlim(mid[0] - span, mid[0] + span)
         ax.set_ylim(mid[1] - span, mid[1] + span)
         ax.set_zlim(mid[2] - span, mid[2] + span)
-        ax.set_box_aspect((1, 1, 1), zoom=1.3)
+        ax.set_box_aspect((1, 1, 1), zoom=1.55)
         ax.view_init(elev=elev, azim=azim)
-        ax.set_xlabel("x [m]")
-        ax.set_ylabel("y [m]")
-        ax.set_zlabel("z [m]")
-    handles = [plt.Line2D([], [], color=c, lw=6, alpha=0.5, label=k) for k, c in colors.items()
-               if any(s.shape.kind == k for s in body.shapes)]
-    fig.legend(handles=handles, loc="lower center", ncol=len(handles))
-    fig.suptitle(title or f"{robot.name}: fitted shapes over collision meshes")
-    fig.subplots_adjust(left=0.0, right=1.0, bottom=0.06, top=0.94, wspace=0.0)
+        ax.set_axis_off()
+        fig.text((k + 0.5) * panel, 0.9, name, ha="center", va="bottom", fontsize=12)
+    kinds = [k for k in SHAPE_COLORS if any(ls.shape.kind == k for ls in body.shapes)]
+    handles = [plt.Line2D([], [], color=MESH_COLOR[:3], lw=8, alpha=0.8, label="collision meshes")]
+    handles += [plt.Line2D([], [], color=SHAPE_COLORS[k], lw=8, alpha=0.5, label=k.replace("_", " "))
+                for k in kinds]
+    if highlight:
+        handles.append(plt.Line2D([], [], color=COLLIDING_COLOR, lw=8, alpha=0.7,
+                                  label=f"colliding links ({len(red)})"))
+    if closest is not None:
+        (a_link, b_link), d, _, _ = closest
+        handles.append(plt.Line2D([], [], color="black", lw=2.2, marker="o", ms=4,
+                                  label=f"closest pair, {d * 1e3:+.1f} mm\n{a_link}\n– {b_link}"))
+    fig.legend(handles=handles, loc="center left", bbox_to_anchor=(1.0 - legend_width + 0.01, 0.5),
+               frameon=False, fontsize=10)
+    fig.suptitle(title or f"{robot.name}: {len(body.shapes)} fitted shapes over the collision meshes",
+                 y=0.985, fontsize=13)
     try:
-        return atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+        return atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=100, format="png", facecolor="white"))
     finally:
         plt.close(fig)

@@ -9,13 +9,14 @@ import numpy as np
 
 from .common import (
     SHIPPED_HELP,
+    add_configuration_arguments,
     add_json_argument,
     add_robot_argument,
+    configurations_from_args,
     format_table,
     load_robot_from_args,
     model_file,
     non_negative_float,
-    parse_configuration,
     positive_int,
     print_json,
     seed,
@@ -31,9 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--model", default=None, metavar="FILE",
                    help="model file (elcaps.model/1); default: fit one now (shapes=auto)" + SHIPPED_HELP)
     group = p.add_mutually_exclusive_group()
-    group.add_argument("--q", default=None, metavar="V1,V2,...",
-                       help="one configuration: nq comma-separated numbers in Pinocchio order "
-                            "(write --q=-0.1,... when the first value is negative)")
+    add_configuration_arguments(p, group)
     group.add_argument("--random", type=positive_int, default=None, metavar="N",
                        help="N random configurations within the joint limits (default: 5)")
     p.add_argument("--seed", type=seed, default=0, help="seed of --random, an integer >= 0 (default: 0)")
@@ -71,9 +70,8 @@ def run(args: argparse.Namespace) -> int:
     from ..checker import Checker
 
     robot = load_robot_from_args(args)
-    if args.q is not None:
-        q = parse_configuration(args.q, robot)[None, :]
-    else:
+    q = configurations_from_args(robot, args)
+    if q is None:
         q = robot.random_configurations(5 if args.random is None else args.random, seed=args.seed)
     q, _ = robot.check_configurations(q)  # bad input fails before any fitting
     if args.model:
@@ -83,6 +81,9 @@ def run(args: argparse.Namespace) -> int:
 
         if not args.json:
             print(f"fitting {robot.name} (use --model FILE to skip this)...", file=sys.stderr)
+            if robot.srdf_path is None and args.srdf is None:
+                print(f"hint: {robot.name} has no SRDF; write one with 'elcaps pairs {args.robot} --srdf-out "
+                      f"{robot.name}.srdf' and pass it with --srdf", file=sys.stderr)
         body = fit(robot)
     pairs, source = active_pairs(robot, body, args)
     if sorted(pairs) != sorted(map(tuple, body.pairs)):
@@ -109,4 +110,14 @@ def run(args: argparse.Namespace) -> int:
                         "pairs_colliding": int((d[k] < 0).sum())})
         rows.append(row)
     print(format_table(rows))
+    print(summary_line(checker, d, hit))
     return 0
+
+
+def summary_line(checker, d: np.ndarray, hit: np.ndarray) -> str:
+    """``N configurations, K colliding; closest pair A - B at D m (configuration k)``."""
+    text = f"{len(d)} configuration{'s' * (len(d) != 1)}, {int(np.sum(hit))} colliding"
+    if checker.n_pairs and len(d):
+        k, p = np.unravel_index(int(np.argmin(d)), d.shape)
+        text += f"; closest pair {' - '.join(checker.pairs[p])} at {d[k, p]:.4g} m (configuration {k})"
+    return text

@@ -9,13 +9,15 @@ import numpy as np
 from ..errors import InvalidValueError
 from .common import (
     SHIPPED_HELP,
+    add_configuration_arguments,
     add_json_argument,
     add_robot_argument,
     check_output_file,
     load_robot_from_args,
     model_file,
-    parse_configuration,
+    parse_q_tokens,
     print_json,
+    state_configuration,
 )
 from .fit import MODES
 
@@ -26,19 +28,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-o", "--output", required=True, metavar="FILE.png", help="PNG file to write")
     p.add_argument("--model", default=None, metavar="FILE", help="a model file (default: fit now)" + SHIPPED_HELP)
     p.add_argument("--shapes", default="auto", choices=MODES, help="fit mode when no --model is given (default: auto)")
-    p.add_argument("--config", default=None, metavar="NAME",
-                   help="a reference configuration of the SRDF (e.g. half_sitting); default: neutral")
-    p.add_argument("--q", default=None, metavar="V1,V2,…", help="a configuration vector (nq values)")
+    p.add_argument("--config", default=None, metavar="NAME", help="the same as --state (kept for old scripts)")
+    add_configuration_arguments(p, q_file=False)
     add_json_argument(p)
     p.set_defaults(func=run)
 
 
-def configuration_from_args(robot, config: str | None, q: str | None) -> np.ndarray:
-    """The configuration named by ``--config`` / ``--q`` (nq,), neutral when neither is given."""
+def configuration_from_args(robot, config: str | None, q) -> np.ndarray:
+    """The configuration named by ``--state``/``--config`` or ``--q`` (nq,), neutral when neither is given."""
     if q is not None:
-        return parse_configuration(q, robot)
+        return parse_q_tokens(q, robot)
     if config is not None:
-        return robot.reference_configuration(config)
+        return state_configuration(robot, config)
     return robot.neutral()
 
 
@@ -51,9 +52,9 @@ def run(args: argparse.Namespace) -> int:
         raise InvalidValueError("--output", args.output, "a file name ending in .png")
     output = check_output_file(args.output, "--output")
     robot = load_robot_from_args(args)
-    q = configuration_from_args(robot, args.config, args.q)  # bad input fails before any fitting
+    q = configuration_from_args(robot, args.state or args.config, args.q)  # bad input fails before any fitting
     body = BodyModel.load(model_file(args.model, robot), robot.links) if args.model else fit(robot, shapes=args.shapes)
-    path = render(robot, body, q, output)
+    path = render(robot, body, q, output, highlight=args.q is not None or args.state is not None)
     if args.json:
         print_json({"robot": robot.name, "output": str(path), "shapes": len(body.shapes)})
     else:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -108,7 +109,7 @@ def render(robot: Robot, body: BodyModel, q: np.ndarray, path: str | os.PathLike
     fig = plt.figure(figsize=(3.6 * n + 2.6, 5.6), facecolor="white")
     panel = (1.0 - legend_width) / n
     for k, (name, elev, azim) in enumerate(views):
-        ax = fig.add_axes((k * panel, 0.0, panel, 0.88), projection="3d")
+        ax: Any = fig.add_axes((k * panel, 0.0, panel, 0.88), projection="3d")
         ax.set_proj_type("ortho")
         ax.computed_zorder = False  # draw in the order added: shapes, meshes, then the witness segment
         for link, kind, (X, Y, Z) in grids:

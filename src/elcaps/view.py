@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 import threading
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -141,7 +142,7 @@ class Viewer:
         gui = self.server.gui
         self._status = gui.add_markdown("")
         model = self.robot.model
-        self._sliders: dict[str, object] = {}
+        self._sliders: dict[str, Any] = {}
         self._columns: dict[str, tuple[int, bool]] = {}
         folder = gui.add_folder("joints")
         with folder:

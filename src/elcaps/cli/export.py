@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import Any
 
 from .common import (
     SHIPPED_HELP,
@@ -63,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
         if not args.json:
             print(f"fitting {robot.name} (use --model FILE to skip this)...", file=sys.stderr)
         body = fit(robot)
-    out: dict[str, object] = {"robot": robot.name, "to": args.to, "shapes": len(body.shapes),
+    out: dict[str, Any] = {"robot": robot.name, "to": args.to, "shapes": len(body.shapes),
                               "pairs": len(body.pairs)}
     if args.to == "urdf":
         from ..export.urdf import export_urdf

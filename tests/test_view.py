@@ -66,3 +66,25 @@ def test_unknown_joint_lists_the_valid_ones(talos_viewer):
 
     with pytest.raises(ElcapsError, match="arm_left_4_joint"):
         talos_viewer.set_joint("arm_left_9_joint", 0.0)
+
+
+def test_cli_view_prints_its_address():
+    import subprocess
+    import sys
+    import time
+
+    proc = subprocess.Popen([sys.executable, "-m", "elcaps.cli.main", "view", "panda", "--model", "shipped",
+                             "--port", "0"], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    try:
+        deadline, line = time.monotonic() + 120, ""
+        while time.monotonic() < deadline:
+            line = proc.stdout.readline()
+            if line.startswith("elcaps view:") or not line:
+                break
+        assert line.startswith("elcaps view: panda at http://127.0.0.1:"), line
+        address = line.split(" at ")[1].split()[0]
+        with urllib.request.urlopen(address, timeout=10) as page:
+            assert page.status == 200
+    finally:
+        proc.terminate()
+        proc.wait(timeout=30)

@@ -36,7 +36,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..body import BodyModel
-    from ..view import Viewer, require_viser
+    from ..tools.view import Viewer, require_viser
 
     require_viser()
     robot = load_robot_from_args(args)

@@ -29,20 +29,34 @@ def tiers(load_cached):
     return get
 
 
+# coal's collision verdict on two convex shapes is GJK's, stopped at its tolerance: with the default
+# (relative gap 1e-6) it calls hulls colliding that are apart by up to about 1e-6 of their size (talos,
+# seed 11, config 6, torso_2_link-base_link: apart by 1.79e-7 m, coal's tight distance and ours agree,
+# default collide says True). The reference is coal with a tight GJK tolerance; the pairs where coal's
+# default verdict differs are checked separately (certified apart by a separating plane, gap tiny).
+TIGHT_GJK = 1e-9  # coal's relative GJK tolerance in the reference (default 1e-6)
+DEFAULT_GJK_SLACK = 1e-5  # m: largest gap allowed where coal's default tolerance says "collide"
+
+
 def coal_hull_reference(tier: ExactTier, Q: np.ndarray, distances: bool = False):
-    """coal on the tier's hulls built as coal.Convex: (N, P) verdicts, and (N, P) GJK distances."""
+    """coal on the tier's hulls built as coal.Convex: (N, P) verdicts with a tight GJK tolerance,
+    (N, P) GJK distances, and (N, P) verdicts with coal's default collision request."""
     robot, hulls = tier.robot, tier.hulls
     convex = coal_hulls(hulls)
     data = robot.model.createData()
     # coal's default GJK (relative gap 1e-6) and a tight one (absolute gap 1e-12 m): both report upper
     # bounds when they find a separation, each is sometimes the looser one, the smaller is kept
     creq, dreq, tight = coal.CollisionRequest(), coal.DistanceRequest(), coal.DistanceRequest()
+    ctight = coal.CollisionRequest()
+    ctight.gjk_tolerance = TIGHT_GJK
+    ctight.gjk_max_iterations = 1000
     tight.gjk_convergence_criterion = coal.GJKConvergenceCriterion.DualityGap
     tight.gjk_convergence_criterion_type = coal.GJKConvergenceCriterionType.Absolute
     tight.gjk_tolerance = 1e-12
     tight.gjk_max_iterations = 1000
     pos = {int(g): i for i, g in enumerate(hulls.geometry_ids)}
     hit = np.zeros((len(Q), tier.n_pairs), dtype=bool)
+    hit_default = np.zeros_like(hit)
     dist = np.full((len(Q), tier.n_pairs), np.inf)
     for i, q in enumerate(Q):
         pin.forwardKinematics(robot.model, data, q)
@@ -50,23 +64,49 @@ def coal_hull_reference(tier: ExactTier, Q: np.ndarray, distances: bool = False)
         for p in range(tier.n_pairs):
             for ga, gb in tier.geometry_pairs[tier.pair_offsets[p]:tier.pair_offsets[p + 1]]:
                 a, b = pos[int(ga)], pos[int(gb)]
-                res = coal.CollisionResult()
-                if coal.collide(convex[a], poses[a], convex[b], poses[b], creq, res):
+                if coal.collide(convex[a], poses[a], convex[b], poses[b], ctight, coal.CollisionResult()):
                     hit[i, p] = True
+                if coal.collide(convex[a], poses[a], convex[b], poses[b], creq, coal.CollisionResult()):
+                    hit_default[i, p] = True
                 if distances:
                     d = coal.distance(convex[a], poses[a], convex[b], poses[b], dreq, coal.DistanceResult())
                     e = coal.distance(convex[a], poses[a], convex[b], poses[b], tight, coal.DistanceResult())
                     dist[i, p] = min(dist[i, p], min(d, e) if d > 0 and e > 0 else d)
-    return hit, dist
+    return hit, dist, hit_default
+
+
+def separating_gap(tier: ExactTier, q: np.ndarray, p: int) -> float:
+    """Independent certificate (numpy on the hull vertices): along the unit direction between the
+    tier's witness points of pair ``p``, the smallest B support minus the largest A support. > 0
+    proves the two links' hulls apart (one plane separates every geometry pair)."""
+    robot, hulls = tier.robot, tier.hulls
+    _, pa, pb = tier.witnesses(q, [p])
+    n = (pb[0] - pa[0]) / np.linalg.norm(pb[0] - pa[0])
+    data = robot.model.createData()
+    pin.forwardKinematics(robot.model, data, q)
+
+    def world(g: int) -> np.ndarray:
+        k = hulls.index_of(g)
+        m = data.oMi[int(hulls.joint[k])]
+        return hulls.hull_vertices(k) @ np.asarray(m.rotation).T + np.asarray(m.translation)
+
+    gp = tier.geometry_pairs[tier.pair_offsets[p]:tier.pair_offsets[p + 1]]
+    top_a = max(float((world(int(g)) @ n).max()) for g in set(gp[:, 0].tolist()))
+    low_b = min(float((world(int(g)) @ n).min()) for g in set(gp[:, 1].tolist()))
+    return low_b - top_a
 
 
 def _check_hulls(tier: ExactTier, n: int, seed: int) -> None:
     Q = tier.robot.random_configurations(n, seed=seed)
     flagged = np.ones((n, tier.n_pairs), dtype=bool)
-    want, want_d = coal_hull_reference(tier, Q, distances=True)
+    want, want_d, want_default = coal_hull_reference(tier, Q, distances=True)
     got = tier.collide(Q, flagged)
     bad = np.argwhere(got != want)
     assert len(bad) == 0, f"{len(bad)} verdicts differ from coal, first (config, pair): {bad[:5].tolist()}"
+    # where coal's default tolerance disagrees, it calls "collide" hulls a plane proves apart, barely
+    assert not (want & ~want_default).any()
+    for i, p in np.argwhere(want_default & ~want):
+        assert 0 < separating_gap(tier, Q[i], int(p)) <= DEFAULT_GJK_SLACK
     assert want.any() and not want.all()  # the sample exercises both answers
     np.testing.assert_array_equal(tier.in_collision(Q, flagged), want.any(axis=1))
     d = tier.distances(Q, flagged)
@@ -78,6 +118,20 @@ def _check_hulls(tier: ExactTier, n: int, seed: int) -> None:
 @pytest.mark.parametrize("name", list(ROBOTS))
 def test_hulls_equal_coal_convex(tiers, name):
     _check_hulls(tiers(name, "hulls"), ROBOTS[name], seed=11)
+
+
+def test_coal_default_tolerance_calls_nearly_touching_hulls_colliding(tiers):
+    """The case that first showed coal's tolerance (talos, seed 11, configuration 6,
+    torso_2_link-base_link): coal's default request says "collide", a tight one and the tier say
+    apart by ~1.8e-7 m, and a plane from the vertices certifies the separation."""
+    tier = tiers("talos", "hulls")
+    q = tier.robot.random_configurations(7, seed=11)[6:7]
+    p = tier.pairs.index(("torso_2_link", "base_link"))
+    tight, _, default = coal_hull_reference(tier, q)
+    assert default[0, p] and not tight[0, p]
+    d = tier.distances(q, np.ones((1, tier.n_pairs), dtype=bool))[0, p]
+    gap = separating_gap(tier, q[0], p)  # a lower bound of the true distance; d is GJK's upper bound
+    assert 0 < gap <= d + 1e-12 and d < 1e-6 and d - gap <= 1e-9
 
 
 @pytest.mark.parametrize("name", list(ROBOTS))

@@ -8,6 +8,7 @@ The public API, by task (each name's home module in brackets):
   :class:`Contact`, :class:`PaperContact` (``elcaps.geometry.narrowphase``).
 - **Body models** — :func:`fit` (``elcaps.fitting``), :class:`BodyModel`, :class:`LinkShape` (``elcaps.body``).
 - **Checking** — :class:`Checker` (``elcaps.check.checker``).
+- **Export** — :func:`to_geometry_model` (``elcaps.export``): a Pinocchio GeometryModel of coal primitives.
 - **Link pairs** — :func:`default_pairs` (``elcaps.robot.structure``), :func:`generate_pairs`,
   :class:`PairMatrix` (``elcaps.collision_matrix``), :func:`read_disabled_pairs`, :func:`write_srdf`
   (``elcaps.robot.srdf``).
@@ -36,6 +37,7 @@ from .errors import (
     UnknownRobotError,
     UnsupportedJointError,
 )
+from .export import to_geometry_model
 from .fitting import fit
 from .geometry.narrowphase import Contact, PaperContact, distance
 from .geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Shape, Sphere, shape_from_dict
@@ -70,6 +72,7 @@ __all__ = [  # noqa: RUF022 - grouped by task, as the docstring
     "fit",
     # checking
     "Checker",
+    "to_geometry_model",
     # link pairs
     "PairMatrix",
     "default_pairs",

@@ -30,7 +30,6 @@ KERNEL_FILES = {
 #: Modules over MAX_LINES that still wait for their split (each a measured line count; see the CHANGELOG).
 PENDING_SPLIT = {
     "elcaps/validation/validate.py": "validation engine + result type + mesh oracles",
-    "elcaps/collision_matrix.py": "matrix generation + PairMatrix + audit",
     "elcaps/robot/model.py": "Robot + load_robot",
     "elcaps/check/motion.py": "motion_free + path_free",
     "elcaps/tools/bench.py": "benchmark + MuJoCo model building",
@@ -127,8 +126,9 @@ def test_the_parser_sees_imports():
     """The rules below rest on the parser: it must see module-level and function-level imports."""
     g = graph()
     assert "elcaps.robot.model" in g["elcaps.check.checker"]
-    assert "elcaps.check.checker" in g["elcaps.collision_matrix"]  # a function-level import
-    assert "elcaps.fitting.fit" in g["elcaps.collision_matrix"] or "elcaps.fitting" in g["elcaps.collision_matrix"]
+    assert "elcaps.check.checker" in g["elcaps.collision_matrix.sampling"]  # a function-level import
+    assert "elcaps.fitting" in g["elcaps.collision_matrix.matrix"]  # ``from ..fitting import fit`` in a function
+    assert "elcaps.collision_matrix.sampling" in g["elcaps.collision_matrix.audit"]  # a relative import
     assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
 
 

@@ -13,6 +13,9 @@ from ..geometry.shapes import CAPSULE
 from ..robot.kinematics import Kinematics, compile_kinematics
 from ..robot.model import Robot
 from . import kernels as batch
+from . import overlap
+from .exact.tier import MODES as EXACT_MODES
+from .exact.tier import ExactTier
 
 METHODS = ("exact", "paper")
 SERIAL_MAX = batch.CHUNK  # batches up to this size run on the calling thread
@@ -32,6 +35,14 @@ class Checker:
     method : "exact" (default) or "paper"
         ``"paper"`` decides :meth:`in_collision` with the paper's critical-point test
         (``paper_collide``) on every shape pair; distances and Jacobians are exact either way.
+    exact : None (default), "hulls" or "meshes"
+        The exact tier (:class:`elcaps.check.exact.ExactTier`). The shapes contain the links'
+        collision geometry, so they are a certified filter: where they are apart the answer is
+        final; *flagged* pairs (shapes overlapping, or within a query's cutoff) are decided on the
+        convex hull of each collision geometry (``"hulls"``, compiled GJK/EPA) or on the meshes by
+        coal (``"meshes"``). Applies to :meth:`in_collision`, :meth:`colliding_pairs`,
+        :meth:`distances` (and so :meth:`min_distance`) and :meth:`distance_jacobian`. ``None`` is
+        the shapes alone.
 
     Raises
     ------
@@ -53,7 +64,7 @@ class Checker:
     pairs that collide most often first (the result does not depend on the order).
     """
 
-    def __init__(self, robot: Robot, body: BodyModel, method: str = "exact") -> None:
+    def __init__(self, robot: Robot, body: BodyModel, method: str = "exact", exact: str | None = None) -> None:
         if not isinstance(robot, Robot):
             raise InvalidValueError("robot", robot, "an elcaps Robot (elcaps.load_robot)",
                                     shown=type(robot).__name__)
@@ -62,10 +73,14 @@ class Checker:
                                     shown=type(body).__name__)
         if not isinstance(method, str) or method not in METHODS:
             raise InvalidValueError("method", method, "one of " + ", ".join(METHODS))
+        if exact is not None and (not isinstance(exact, str) or exact not in EXACT_MODES):
+            raise InvalidValueError("exact", exact, "None or one of " + ", ".join(EXACT_MODES))
         body.check_links(robot.links)
         self.robot = robot
         self.body = body
         self.method = method
+        self.exact = exact
+        self.exact_tier: ExactTier | None = None  # built last (construction orders pairs by distances)
         self.pairs: list[tuple[str, str]] = [(a, b) for a, b in body.pairs]
         model = robot.model
 
@@ -148,6 +163,8 @@ class Checker:
             self._sp_collision = (sa[order], sb[order], spp[order], np.ascontiguousarray(static[:, order]))
         self._first = batch.first_poses(kin.parent, shape_joint, self._sp_collision[0], self._sp_collision[1],
                                         self._n_round)
+        if exact:
+            self.exact_tier = ExactTier(robot, self.pairs, mode=exact)
 
     # -- properties ------------------------------------------------------------------------------
     @property
@@ -162,7 +179,7 @@ class Checker:
 
     def __repr__(self) -> str:
         return (f"Checker({self.robot.name!r}, {len(self.body.shapes)} shapes, {self.n_pairs} pairs, "
-                f"method={self.method!r})")
+                f"method={self.method!r}" + (f", exact={self.exact!r})" if self.exact else ")"))
 
     # -- queries ---------------------------------------------------------------------------------
     def distances(self, q: np.ndarray, cutoff: float | None = None) -> np.ndarray:
@@ -182,6 +199,11 @@ class Checker:
         -------
         (P,) or (N, P) float64, in the order of :attr:`pairs`; positive = separation, negative =
         penetration depth, in metres.
+
+        With the exact tier (``exact=``), the pairs whose shapes are closer than the cutoff (without
+        a cutoff: that overlap) get the exact geometry's distance (``"hulls"``: signed, EPA depth
+        when the hulls overlap; ``"meshes"``: coal's, ≥ 0, where 0 means touching or intersecting);
+        the others keep the shapes' value, a lower bound of the exact one.
         """
         Q, single = self.robot.check_configurations(q)
         use_cutoff = cutoff is not None
@@ -194,6 +216,11 @@ class Checker:
         else:
             with numba.parallel_chunksize(1):  # chunks of configurations handed out one at a time
                 batch.distances_batch(*args, batch.chunk_size(Q.shape[0], numba.get_num_threads()))
+        if self.exact_tier is not None:  # flagged pairs: the exact geometry's distance
+            flagged = out < (c if use_cutoff else 0.0)
+            if flagged.any():
+                exact = self.exact_tier.distances(Q, flagged)[flagged]
+                out[flagged] = np.minimum(exact, c) if use_cutoff else exact
         return out[0] if single else out
 
     def in_collision(self, q: np.ndarray) -> bool | np.ndarray:
@@ -206,9 +233,52 @@ class Checker:
         Returns
         -------
         bool, or (N,) bool array.
+
+        With the exact tier (``exact=``), a configuration the shapes call free is free; the others
+        are decided on the exact geometry for their overlapping pairs only (stopping at the first).
         """
         Q, single = self.robot.check_configurations(q)
         Q = np.ascontiguousarray(Q)
+        out = self._shapes_in_collision(Q)
+        if self.exact_tier is not None and out.any():
+            hit = np.flatnonzero(out)
+            sub = np.ascontiguousarray(Q[hit])
+            out[hit] = self.exact_tier.in_collision(sub, self._flags(sub, 0.0))
+        return bool(out[0]) if single else out
+
+    def colliding_pairs(self, q: np.ndarray) -> np.ndarray:
+        """Which active link pairs collide: ``(P,)`` or ``(N, P)`` bool, in the order of :attr:`pairs`.
+
+        Shapes alone: the pairs whose shapes overlap (``distances(q) < 0``). With the exact tier,
+        those pairs decided on the exact geometry (``"meshes"``: exactly coal's
+        ``computeCollisions`` verdict per pair).
+        """
+        Q, single = self.robot.check_configurations(q)
+        Q = np.ascontiguousarray(Q)
+        out = self._flags(Q, 0.0)
+        if self.exact_tier is not None and out.any():
+            out = self.exact_tier.collide(Q, out)
+        return out[0] if single else out
+
+    def overlapping_pairs(self, q: np.ndarray, cutoff: float = 0.0) -> np.ndarray:
+        """The shapes' filter: ``(P,)`` or ``(N, P)`` bool, True where some shape pair of the link
+        pair is closer than ``cutoff`` metres (0: overlaps). Never False where the exact geometry
+        collides (the shapes contain it). No distances are computed (:mod:`elcaps.check.overlap`)."""
+        Q, single = self.robot.check_configurations(q)
+        out = self._flags(np.ascontiguousarray(Q), _check_cutoff(cutoff))
+        return out[0] if single else out
+
+    def _flags(self, Q: np.ndarray, cutoff: float) -> np.ndarray:
+        out = np.empty((Q.shape[0], self.n_pairs), dtype=np.bool_)
+        args = (Q, self._kin, self._shapes, self._sp, self._n_round, cutoff, out)
+        if Q.shape[0] <= SERIAL_MAX:
+            overlap.flags_serial(*args)
+        else:
+            with numba.parallel_chunksize(1):
+                overlap.flags_batch(*args, batch.chunk_size(Q.shape[0], numba.get_num_threads()))
+        return out
+
+    def _shapes_in_collision(self, Q: np.ndarray) -> np.ndarray:
         out = np.empty(Q.shape[0], dtype=np.bool_)
         args = (Q, self._kin, self._shapes, self._sp_collision, self._n_round, self.method == "paper", self._first,
                 out)
@@ -217,7 +287,7 @@ class Checker:
         else:
             with numba.parallel_chunksize(1):
                 batch.in_collision_batch(*args, batch.chunk_size(Q.shape[0], numba.get_num_threads()))
-        return bool(out[0]) if single else out
+        return out
 
     def min_distance(self, q: np.ndarray) -> float | np.ndarray:
         """Smallest signed distance over the active pairs: float, or (N,) for q (N, nq).

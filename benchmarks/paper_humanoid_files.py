@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from elcaps.paper.humanoid import write_robot_files
+from elcaps.paper.humanoid_files import write_robot_files
 
 DEFAULT_DIR = Path(__file__).resolve().parents[1] / "robots" / "paper_humanoid"
 

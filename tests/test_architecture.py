@@ -33,7 +33,6 @@ PENDING_SPLIT = {
     "elcaps/robot/model.py": "Robot + load_robot",
     "elcaps/check/motion.py": "motion_free + path_free",
     "elcaps/tools/bench.py": "benchmark + MuJoCo model building",
-    "elcaps/paper/humanoid.py": "dimensions + shapes + URDF text",
 }
 
 LOWER = ("elcaps.robot", "elcaps.geometry")

@@ -16,13 +16,12 @@ from elcaps.paper.humanoid import (
     TORSOS,
     arm_joint_names,
     arm_pairs,
-    dimensions_markdown,
     link_shapes,
     model_path,
     paper_humanoid_body,
     table_one_pairs,
-    urdf_text,
 )
+from elcaps.paper.humanoid_files import dimensions_markdown, urdf_text
 from elcaps.robot.files import shipped_robots_dir
 
 LINKS = {"body", "shoulder_girdle", "neck", "head", "right_upper_arm", "right_lower_arm", "left_upper_arm",

@@ -115,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
     if overrides:
         import tempfile
 
-        from ..paper.humanoid import write_robot_files
+        from ..paper.humanoid_files import write_robot_files
 
         tmp = tempfile.TemporaryDirectory(prefix="elcaps-humanoid-")
         robot = load_robot(write_robot_files(tmp.name, overrides))

@@ -3,34 +3,30 @@
 Every dimension lives in ONE place, :data:`DIMENSIONS` (metres, with its source). The paper gives
 five lengths (Table II) and the arm's joint ranges (Table III); everything else is chosen from
 human anthropometry and says where it comes from. ``DIMENSIONS.md`` next to the URDF is rendered
-from this dict by :func:`dimensions_markdown`.
+from this dict by :func:`elcaps.paper.humanoid_files.dimensions_markdown`.
 
 Frames (all links): x forward, y to the robot's left, z up. The root link ``body`` has its
 origin midway between the hip joints. Each limb link's origin is at its proximal joint and the
 segment points along −z at the zero configuration (arms hanging, legs straight).
 
-The shipped files under ``robots/paper_humanoid/`` are written by :func:`write_robot_files`
-(``python benchmarks/paper_humanoid_files.py``): the URDF with one STL mesh per link (the exact shapes,
-tessellated, so that a fitter can recover them), and the two BodyModels with the exact analytic
-shapes (:func:`paper_humanoid_body`).
+The shipped files under ``robots/paper_humanoid/`` are written by
+:func:`elcaps.paper.humanoid_files.write_robot_files` (``python benchmarks/paper_humanoid_files.py``):
+the URDF with one STL mesh per link (the exact shapes, tessellated, so that a fitter can recover
+them), and the two BodyModels with the exact analytic shapes (:func:`paper_humanoid_body`).
 """
 
 from __future__ import annotations
 
-import json
 import math
-import os
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
 from ..body import BodyModel, LinkShape
 from ..errors import InvalidValueError
 from ..geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Shape, Sphere
-from ..robot.files import PAIRS_FILE
 
 ROBOT_NAME = "paper-humanoid"
 URDF_NAME = "paper_humanoid.urdf"
@@ -203,7 +199,8 @@ _Z = np.array([0.0, 0.0, 1.0])
 _WIDTH_Y = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
 
 
-def _dims(overrides: Mapping[str, float] | None) -> dict[str, float]:
+def resolved_dimensions(overrides: Mapping[str, float] | None) -> dict[str, float]:
+    """Name -> metres: :data:`DIMENSIONS` with ``overrides`` replacing some (an unknown name raises)."""
     d = {k: v.value for k, v in DIMENSIONS.items()}
     for k, v in (overrides or {}).items():
         if k not in d:
@@ -212,7 +209,8 @@ def _dims(overrides: Mapping[str, float] | None) -> dict[str, float]:
     return d
 
 
-def _check_eq1(d: Mapping[str, float]) -> None:
+def check_torso_equations(d: Mapping[str, float]) -> None:
+    """Raise :class:`InvalidValueError` unless the torso fits the girdle (eq. 1) and l ≥ 0 (eq. 2)."""
     a, lsg = d["body_width"] / 2, d["shoulder_girdle_length"]
     if a > lsg / 2 - 0.010 + 1e-12:
         raise InvalidValueError("body_width", d["body_width"],
@@ -232,8 +230,8 @@ def link_shapes(torso: str = "elliptical", overrides: Mapping[str, float] | None
     """
     if torso not in TORSOS:
         raise InvalidValueError("torso", torso, "'elliptical' or 'circular'")
-    d = _dims(overrides)
-    _check_eq1(d)
+    d = resolved_dimensions(overrides)
+    check_torso_equations(d)
     a, b = d["body_width"] / 2, d["body_depth"] / 2
     lt, c = d["torso_length"], d["torso_cap_height"]
     center = np.array([0.0, 0.0, lt / 2])
@@ -296,150 +294,9 @@ def circular_body(overrides: Mapping[str, float] | None = None) -> BodyModel:
     return paper_humanoid_body("circular", overrides)
 
 
-# -- URDF ----------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class _Joint:
-    name: str
-    kind: str  # "revolute" or "fixed"
-    parent: str
-    child: str
-    xyz: tuple[float, float, float]
-    axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
-    limits_deg: tuple[float, float] | None = None
-
-
-def _joints(d: Mapping[str, float]) -> list[_Joint]:
-    lt = d["torso_length"]
-    sh_z = lt + d["shoulder_height_offset"]
-    sh_x = d["shoulder_forward_offset"]
-    sh_y = d["shoulder_girdle_length"] / 2
-    joints = [
-        _Joint("shoulder_girdle_joint", "fixed", "body", "shoulder_girdle", (sh_x, 0.0, sh_z)),
-        _Joint("neck_joint", "fixed", "shoulder_girdle", "neck", (-sh_x, 0.0, 0.0)),
-        _Joint("head_joint", "fixed", "neck", "head", (0.0, 0.0, d["head_center_height"] - sh_z)),
-    ]
-    lim = {k: (lo, hi) for k, (lo, hi, _) in JOINT_LIMITS_DEG.items()}
-    for side, s in (("right", -1.0), ("left", 1.0)):
-        # arm: abduction (positive raises the arm sideways), flexion (positive raises it forward),
-        # rotation about the upper arm (positive: internal), elbow flexion (positive: forearm forward)
-        arm = [
-            ("gh_adduction", "shoulder_girdle", f"{side}_shoulder_1", (0.0, s * sh_y, 0.0), (s, 0.0, 0.0)),
-            ("gh_flexion", f"{side}_shoulder_1", f"{side}_shoulder_2", (0.0, 0.0, 0.0), (0.0, -1.0, 0.0)),
-            ("gh_rotation", f"{side}_shoulder_2", f"{side}_upper_arm", (0.0, 0.0, 0.0), (0.0, 0.0, -s)),
-            ("elbow_flexion", f"{side}_upper_arm", f"{side}_lower_arm", (0.0, 0.0, -d["upper_arm_length"]),
-             (0.0, -1.0, 0.0)),
-        ]
-        leg = [
-            ("hip_flexion", "body", f"{side}_hip_1", (0.0, s * d["hip_half_spacing"], 0.0), (0.0, -1.0, 0.0)),
-            ("hip_adduction", f"{side}_hip_1", f"{side}_hip_2", (0.0, 0.0, 0.0), (-s, 0.0, 0.0)),
-            ("hip_rotation", f"{side}_hip_2", f"{side}_thigh", (0.0, 0.0, 0.0), (0.0, 0.0, -s)),
-            ("knee_flexion", f"{side}_thigh", f"{side}_lower_leg", (0.0, 0.0, -d["thigh_length"]), (0.0, 1.0, 0.0)),
-        ]
-        for key, parent, child, xyz, axis in arm + leg:
-            joints.append(_Joint(f"{side}_{key}", "revolute", parent, child, xyz, axis, lim[key]))
-        joints.append(_Joint(f"{side}_wrist_joint", "fixed", f"{side}_lower_arm", f"{side}_wrist",
-                             (0.0, 0.0, -d["lower_arm_length"])))
-        joints.append(_Joint(f"{side}_ankle_joint", "fixed", f"{side}_lower_leg", f"{side}_ankle",
-                             (0.0, 0.0, -d["lower_leg_length"])))
-    return joints
-
-
 def arm_joint_names(side: str = "right") -> list[str]:
     """The four arm joints of Table III, in the chain's order."""
     return [f"{side}_{k}" for k in ARM_JOINTS]
-
-
-def shape_mesh(shape: Shape, subdivisions: int = 3):
-    """A trimesh of ``shape`` (vertices on its surface), in the frame the shape is given in."""
-    import trimesh
-
-    center, rot, radii, half = shape._frame()
-    a, b, c = radii
-    if half > 0:
-        mesh = trimesh.creation.capsule(height=2 * half / c, radius=1.0, count=[32, 32])
-    else:
-        mesh = trimesh.creation.icosphere(subdivisions=subdivisions, radius=1.0)
-    verts = np.asarray(mesh.vertices) * np.array([a, b, c])
-    verts = verts @ np.asarray(rot).T + center
-    return trimesh.Trimesh(verts, mesh.faces, process=False)
-
-
-def _fmt(v: float) -> str:
-    return f"{v:.9g}"
-
-
-def urdf_text(overrides: Mapping[str, float] | None = None, torso: str = "elliptical",
-              mesh_dir: str = "meshes") -> str:
-    """The URDF of the humanoid: revolute arm and leg joints, one collision mesh per link."""
-    d = _dims(overrides)
-    _check_eq1(d)
-    shapes = {s.link: s.shape for s in link_shapes(torso, overrides)}
-    lines = ['<?xml version="1.0"?>',
-             '<!-- Generated by elcaps.paper.humanoid (python benchmarks/paper_humanoid_files.py); '
-             'see DIMENSIONS.md -->',
-             f'<robot name={quoteattr(ROBOT_NAME)}>']
-    links = ["body", "shoulder_girdle", "neck", "head"]
-    for side in ("right", "left"):
-        links += [f"{side}_shoulder_1", f"{side}_shoulder_2", f"{side}_upper_arm", f"{side}_lower_arm",
-                  f"{side}_wrist", f"{side}_hip_1", f"{side}_hip_2", f"{side}_thigh", f"{side}_lower_leg",
-                  f"{side}_ankle"]
-    for link in links:
-        if link in shapes:
-            mesh = shape_mesh(shapes[link])
-            mass = float(mesh.volume) * 1000.0  # density of water, about the human body's
-            com = np.asarray(mesh.center_mass)
-            inertia = np.asarray(mesh.moment_inertia) * 1000.0
-            uri = f"{mesh_dir}/{link}.stl"
-            geom = f'<geometry><mesh filename="{uri}"/></geometry>'
-            lines += [
-                f'  <link name="{link}">',
-                f'    <inertial><origin xyz="{" ".join(_fmt(v) for v in com)}" rpy="0 0 0"/>'
-                f'<mass value="{_fmt(mass)}"/><inertia ixx="{_fmt(inertia[0, 0])}" ixy="{_fmt(inertia[0, 1])}" '
-                f'ixz="{_fmt(inertia[0, 2])}" iyy="{_fmt(inertia[1, 1])}" iyz="{_fmt(inertia[1, 2])}" '
-                f'izz="{_fmt(inertia[2, 2])}"/></inertial>',
-                f'    <visual><origin xyz="0 0 0" rpy="0 0 0"/>{geom}</visual>',
-                f'    <collision><origin xyz="0 0 0" rpy="0 0 0"/>{geom}</collision>',
-                '  </link>',
-            ]
-        else:
-            lines += [f'  <link name="{link}">',
-                      '    <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="0.01"/>'
-                      '<inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/></inertial>',
-                      '  </link>']
-    for j in _joints(d):
-        lines += [f'  <joint name="{j.name}" type="{j.kind}">',
-                  f'    <parent link="{j.parent}"/><child link="{j.child}"/>',
-                  f'    <origin xyz="{" ".join(_fmt(v) for v in j.xyz)}" rpy="0 0 0"/>']
-        if j.kind == "revolute" and j.limits_deg is not None:
-            lo, hi = j.limits_deg
-            lines += [f'    <axis xyz="{" ".join(_fmt(v) for v in j.axis)}"/>',
-                      f'    <limit lower="{math.radians(lo)!r}" upper="{math.radians(hi)!r}" '
-                      'effort="100" velocity="3"/>']
-        lines.append('  </joint>')
-    lines.append('</robot>')
-    return "\n".join(lines) + "\n"
-
-
-def write_robot_files(directory: str | os.PathLike, overrides: Mapping[str, float] | None = None,
-                      torso: str = "elliptical") -> Path:
-    """Write the URDF, its STL meshes, both BodyModels, DIMENSIONS.md and pairs.json into ``directory``.
-
-    The meshes are the ``torso`` variant's shapes (the elliptical torso by default). Returns the
-    URDF path.
-    """
-    out = Path(directory)
-    (out / "meshes").mkdir(parents=True, exist_ok=True)
-    for ls in link_shapes(torso, overrides):
-        shape_mesh(ls.shape).export(out / "meshes" / f"{ls.link}.stl")
-    urdf = out / URDF_NAME
-    urdf.write_text(urdf_text(overrides, torso))
-    for variant in TORSOS:
-        paper_humanoid_body(variant, overrides).save(out / f"paper_humanoid_{variant}.json")
-    (out / "DIMENSIONS.md").write_text(dimensions_markdown(overrides))
-    pairs = {"comment": "the paper's Table I likely pairs (elcaps.paper.humanoid.table_one_pairs)",
-             "pairs": [list(p) for p in table_one_pairs(likely_only=True)]}
-    (out / PAIRS_FILE).write_text(json.dumps(pairs, indent=1) + "\n")
-    return urdf
 
 
 def model_path(torso: str = "elliptical") -> Path:
@@ -451,50 +308,8 @@ def model_path(torso: str = "elliptical") -> Path:
     return shipped_robots_dir() / "paper_humanoid" / f"paper_humanoid_{torso}.json"
 
 
-def dimensions_markdown(overrides: Mapping[str, float] | None = None) -> str:
-    """DIMENSIONS.md: every dimension with its value and source, the joint ranges and Table I."""
-    d = _dims(overrides)
-    lines = ["# Paper humanoid: dimensions and their sources", "",
-             "Generated from `DIMENSIONS` in `src/elcaps/paper/humanoid.py` "
-             "(`python benchmarks/paper_humanoid_files.py`); "
-             "edit the dict, not this file.", "",
-             "Frames: x forward, y to the robot's left, z up; the root link `body` has its origin midway "
-             "between the hip joints. Limb links start at their proximal joint and point along −z at q = 0.", "",
-             "| dimension | value (mm) | source |", "|---|---:|---|"]
-    for k, v in DIMENSIONS.items():
-        val = d[k] * 1000
-        lines.append(f"| `{k}` | {val:.1f} | {v.source} |")
-    a, b = d["body_width"] / 2, d["body_depth"] / 2
-    lt, c = d["torso_length"], d["torso_cap_height"]
-    lines += ["", "Derived torso (elliptical capsule): "
-              f"a = {a * 1000:.1f} mm, b = {b * 1000:.1f} mm, c = {c * 1000:.1f} mm, "
-              f"l = L_T − 2c = {(lt - 2 * c) * 1000:.1f} mm (eq. 2). Eq. 1: a = {a * 1000:.1f} ≤ "
-              f"L_SG/2 − 10 = {d['shoulder_girdle_length'] / 2 * 1000 - 10:.1f} mm.",
-              f"Circular variant: radius a = {a * 1000:.1f} mm, same centre and axis, same total height "
-              f"L_T = {lt * 1000:.1f} mm (cylinder {max(lt - 2 * a, 0) * 1000:.1f} mm).",
-              "", "Joint spheres: the paper puts spheres at the joints; here each one is the end cap of the "
-              "capsule next to it (same centre, the capsule's radius), so it is part of that capsule and not "
-              "a separate shape.", "",
-              "## Joint ranges (degrees)", "", "| joint (both sides) | min | max | source |", "|---|---:|---:|---|"]
-    for k, (lo, hi, src) in JOINT_LIMITS_DEG.items():
-        lines.append(f"| `{k}` | {lo:g} | {hi:g} | {src} |")
-    lines += ["", "Sign conventions: `gh_adduction` > 0 raises the arm sideways (abduction, the paper's range "
-              "−40…180°), `gh_flexion` > 0 raises it forward, `gh_rotation` > 0 is internal rotation, "
-              "`elbow_flexion` > 0 brings the forearm forward. The chain is adduction → flexion → rotation → "
-              "elbow, in Table III's order.", "",
-              "## Table I as link pairs", "",
-              "Segments: " + "; ".join(f"{k} = {', '.join(v)}" for k, v in SEGMENTS.items())
-              + ". The upper arm–shoulder girdle pairs are left out (connected at the glenohumeral joint).", "",
-              "| row | column | mark |", "|---|---|---|"]
-    for row, col, mark in table_one_segments(likely_only=False):
-        lines.append(f"| {row} | {col} | {mark} |")
-    lines += ["", f"Likely pairs: {len(table_one_pairs(True))} link pairs; with the unlikely ones: "
-              f"{len(table_one_pairs(False))}.", ""]
-    return "\n".join(lines)
-
-
 __all__ = [
-    "DIMENSIONS", "JOINT_LIMITS_DEG", "SEGMENTS", "Dimension", "arm_joint_names", "arm_pairs", "circular_body",
-    "dimensions_markdown", "elliptical_body", "link_shapes", "model_path", "paper_humanoid_body", "shape_mesh",
-    "table_one_pairs", "table_one_segments", "urdf_text", "write_robot_files",
+    "DIMENSIONS", "JOINT_LIMITS_DEG", "SEGMENTS", "TORSOS", "Dimension", "arm_joint_names", "arm_pairs",
+    "circular_body", "elliptical_body", "link_shapes", "model_path", "paper_humanoid_body", "table_one_pairs",
+    "table_one_segments",
 ]

@@ -334,7 +334,7 @@ def paper_workspace(step_deg: float = 5.0, torso: str = "both", side: str = "rig
     side : which arm moves (the other one hangs at q = 0).
     overrides : dimension name -> metres (see :data:`elcaps.paper.humanoid.DIMENSIONS`). Dimensions
         that move joints (lengths, shoulder offsets) need a matching ``robot`` (see
-        :func:`elcaps.paper.humanoid.write_robot_files`).
+        :func:`elcaps.paper.humanoid_files.write_robot_files`).
     likely_only : Table I pairs: likely only (default) or also the unlikely ones.
     robot : the loaded humanoid (default ``load_robot("paper-humanoid")``).
     """

@@ -66,7 +66,7 @@ def shipped_pairs(name: str) -> list[tuple[str, str]] | None:
     """The pair list a shipped robot's folder states (:data:`PAIRS_FILE`), else None.
 
     Only robots of :data:`KNOWN_ROBOTS` shipped with elcaps (``robots/``) can have one; the paper
-    humanoid's is its Table I likely pairs, written by :func:`elcaps.paper.humanoid.write_robot_files`.
+    humanoid's is its Table I likely pairs, written by :func:`elcaps.paper.humanoid_files.write_robot_files`.
     """
     known = KNOWN_ROBOTS.get(name)
     if known is None or not known.shipped:

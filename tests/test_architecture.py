@@ -31,7 +31,6 @@ KERNEL_FILES = {
 PENDING_SPLIT = {
     "elcaps/validation/validate.py": "validation engine + result type + mesh oracles",
     "elcaps/robot/model.py": "Robot + load_robot",
-    "elcaps/check/motion.py": "motion_free + path_free",
     "elcaps/tools/bench.py": "benchmark + MuJoCo model building",
 }
 

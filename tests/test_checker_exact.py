@@ -1,0 +1,100 @@
+"""``Checker(robot, body, exact=...)``: the shapes as a certified filter, flagged pairs decided on the
+hulls (against coal.Convex, tight GJK) or on the meshes (against ``pin.computeCollisions``), on seeded
+random configurations of the auto fit."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import elcaps
+from elcaps.check.checker import Checker
+from elcaps.errors import ElcapsError
+from elcaps.robot.mesh_oracle import MeshOracle
+from test_exact_tier import coal_hull_reference
+
+ROBOTS = {"panda": 300, "talos": 150}  # default-suite configuration counts
+
+
+@pytest.fixture(scope="module")
+def checkers(load_cached):
+    cache: dict = {}
+
+    def get(name: str, exact: str | None) -> Checker:
+        if name not in cache:
+            robot = load_cached(name)
+            cache[name] = (robot, elcaps.fit(robot))
+        if (name, exact) not in cache:
+            robot, body = cache[name]
+            cache[name, exact] = Checker(robot, body, exact=exact)
+        return cache[name, exact]
+
+    return get
+
+
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_filter_never_drops_a_colliding_pair(checkers, name):
+    ch = checkers(name, "hulls")
+    Q = ch.robot.random_configurations(ROBOTS[name], seed=31)
+    flags = ch.overlapping_pairs(Q)
+    hulls = ch.exact_tier.collide(Q, np.ones_like(flags))  # hulls contain the meshes
+    assert hulls.any()
+    assert not (hulls & ~flags).any()
+    np.testing.assert_array_equal(flags, checkers(name, None).distances(Q) < 0)
+
+
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_hulls_equal_coal_convex(checkers, name):
+    ch = checkers(name, "hulls")
+    Q = ch.robot.random_configurations(ROBOTS[name], seed=32)
+    want, _, _ = coal_hull_reference(ch.exact_tier, Q)
+    np.testing.assert_array_equal(ch.colliding_pairs(Q), want)
+    np.testing.assert_array_equal(ch.in_collision(Q), want.any(axis=1))
+    assert ch.in_collision(Q[0]) == bool(want[0].any())
+
+
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_meshes_equal_compute_collisions(checkers, name):
+    ch = checkers(name, "meshes")
+    Q = ch.robot.random_configurations(ROBOTS[name], seed=33)
+    want = MeshOracle(ch.robot, ch.pairs).collisions(Q)
+    assert want.any() and not want.all()
+    np.testing.assert_array_equal(ch.colliding_pairs(Q), want)
+    np.testing.assert_array_equal(ch.in_collision(Q), want.any(axis=1))
+
+
+def test_distances_exact_where_flagged_lower_bound_elsewhere(checkers):
+    shapes, ch = checkers("panda", None), checkers("panda", "hulls")
+    Q = ch.robot.random_configurations(40, seed=34)
+    cutoff = 0.02
+    d_shapes = shapes.distances(Q, cutoff=cutoff)
+    d = ch.distances(Q, cutoff=cutoff)
+    flagged = d_shapes < cutoff
+    exact = ch.exact_tier.distances(Q, np.ones_like(flagged))
+    np.testing.assert_array_equal(d[flagged], np.minimum(exact[flagged], cutoff))
+    np.testing.assert_array_equal(d[~flagged], d_shapes[~flagged])
+    assert (d_shapes <= np.minimum(exact, cutoff) + 1e-9).all()  # the shapes are a lower bound
+
+
+def test_exact_none_is_the_shapes_alone(checkers):
+    shapes = checkers("panda", None)
+    Q = shapes.robot.random_configurations(50, seed=35)
+    d = shapes.distances(Q)
+    np.testing.assert_array_equal(shapes.colliding_pairs(Q), d < 0)
+    np.testing.assert_array_equal(shapes.in_collision(Q), (d < 0).any(axis=1))
+
+
+def test_bad_exact_raises(checkers):
+    robot, body = checkers("panda", None).robot, checkers("panda", None).body
+    with pytest.raises(ElcapsError, match="exact"):
+        Checker(robot, body, exact="boxes")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["panda", "talos", "ur5", "g1"])
+def test_meshes_equal_compute_collisions_many(checkers, name):
+    ch = checkers(name, "meshes")
+    Q = ch.robot.random_configurations(2000, seed=36)
+    want = MeshOracle(ch.robot, ch.pairs).collisions(Q)
+    np.testing.assert_array_equal(ch.colliding_pairs(Q), want)
+    np.testing.assert_array_equal(ch.in_collision(Q), want.any(axis=1))

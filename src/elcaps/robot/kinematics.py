@@ -13,6 +13,14 @@ RevoluteUnboundedUnaligned (continuous: ``q = (cos, sin)``), PX, PY, PZ, Prismat
 FreeFlyer (``q = (x, y, z, qx, qy, qz, qw)``), Spherical (``q = (qx, qy, qz, qw)``), Translation,
 Planar (``q = (x, y, cos, sin)``). URDF fixed joints are not joints in Pinocchio: they become frames,
 whose placement relative to their parent joint is applied by :meth:`Kinematics.frame_placements`.
+
+Mimic joints (``JointModelMimic``, URDF ``<mimic>`` loaded with ``mimic=True``) have no coordinate
+of their own: ``q_secondary = scaling * q[idx_q of the primary] + offset``. A revolute or prismatic
+secondary is compiled as ``placement * M(offset)`` (folded into ``placement``) followed by a
+rotation / translation of ``scaling * q_primary`` about / along ``axis``; see :func:`_mimic_joint`.
+Every compiled mimic joint is checked against Pinocchio's own ``calc`` at several values of the
+primary; any other mimic (or a primary that is not a one-coordinate joint) raises
+:class:`UnsupportedJointError`.
 """
 
 from __future__ import annotations
@@ -31,6 +39,7 @@ RX, RY, RZ, REVOLUTE_UNALIGNED = 0, 1, 2, 3
 RUBX, RUBY, RUBZ, REVOLUTE_UNBOUNDED_UNALIGNED = 4, 5, 6, 7
 PX, PY, PZ, PRISMATIC_UNALIGNED = 8, 9, 10, 11
 FREE_FLYER, SPHERICAL, TRANSLATION, PLANAR = 12, 13, 14, 15
+MIMIC_REVOLUTE = 16  # rotation of |axis| * q about axis / |axis| (a mimic whose |scaling| != 1)
 
 JOINT_CODES: dict[str, int] = {
     "JointModelRX": RX, "JointModelRY": RY, "JointModelRZ": RZ,
@@ -74,7 +83,8 @@ class Kinematics:
     placement : (J, 12) float64
         Placement of the joint in its parent joint's frame (Pinocchio's ``jointPlacements``).
     axis : (J, 3) float64
-        Joint axis (revolute / prismatic joints).
+        Joint axis (revolute / prismatic joints). For a mimic joint, ``scaling`` times the unit
+        axis (its ``idx_q`` is the primary's; the mimic's offset is folded into ``placement``).
     nq : int
         Length of a configuration vector.
     """
@@ -136,6 +146,67 @@ def _joint_axis(model: pin.Model, j: int, linear: bool) -> np.ndarray:
     return s[:3].copy() if linear else s[3:].copy()
 
 
+_MIMIC_PROBES = (-1.3, -0.4, 0.25, 0.9, 2.1)  # values of the primary at which a compiled mimic is verified
+_MIMIC_TOLERANCE = 1e-13
+
+
+def _mimic_joint(model: pin.Model, j: int) -> tuple[int, int, np.ndarray, np.ndarray]:
+    """Compile mimic joint ``j``: (code, idx_q, placement (12,), axis (3,)).
+
+    ``M(t)`` is the mimic's motion when its primary is at ``t`` (Pinocchio's ``calc``). A revolute
+    secondary satisfies ``M(t) = M(0) * Rot(u, s t)``, a prismatic one ``M(t) = M(0) * Trans(s t u)``;
+    ``M(0)`` is folded into the placement and ``s u`` read from ``M(0)^-1 M(t)``. The result is
+    verified against ``calc`` at :data:`_MIMIC_PROBES`; a mismatch raises UnsupportedJointError.
+    """
+    joint = model.joints[j]
+    mimic = joint.extract()
+    name = model.names[j]
+    primaries = [int(b) for a, b in zip(model.mimicking_joints, model.mimicked_joints, strict=True) if int(a) == j]
+    if len(primaries) != 1 or model.joints[primaries[0]].nq != 1:
+        raise UnsupportedJointError(name, "JointModelMimic of a joint with other than one coordinate",
+                                    ["mimic of a one-coordinate revolute or prismatic joint"])
+    scaling, i = float(mimic.scaling), int(joint.idx_q)
+    jdata = joint.createData()
+
+    def motion(t: float) -> pin.SE3:
+        q = pin.neutral(model)
+        q[i] = t
+        joint.calc(jdata, q)
+        return pin.SE3(jdata.M)
+
+    m0 = motion(0.0)
+    t = 0.5 / max(1.0, abs(scaling))  # |scaling * t| <= 0.5 rad: log3 is unambiguous
+    rel = m0.inverse() * motion(t)
+    if np.abs(rel.rotation - np.eye(3)).max() <= _MIMIC_TOLERANCE:  # prismatic
+        c, ax = PRISMATIC_UNALIGNED, rel.translation / t
+    else:  # revolute: v = s u, so Rot(u, s q) = Rot(v / |v|, |v| q)
+        v = pin.log3(rel.rotation) / t
+        c = REVOLUTE_UNALIGNED if abs(scaling) == 1.0 else MIMIC_REVOLUTE
+        size = 1.0 if c == REVOLUTE_UNALIGNED else abs(scaling)
+        ax = _snap_axis(v / np.linalg.norm(v) * size, size)
+    place = se3_to_flat(model.jointPlacements[j] * m0)
+    axis = np.asarray(ax, dtype=np.float64).reshape(1, 3)
+    for tp in _MIMIC_PROBES:
+        out = np.empty((1, 12))
+        q = np.zeros((1, model.nq))
+        q[0, i] = tp
+        joint_placements_one(q, 0, np.array([-1], dtype=np.int64), np.array([c], dtype=np.int64),
+                             np.array([i], dtype=np.int64), place.reshape(1, 12), axis, out)
+        want = se3_to_flat(model.jointPlacements[j] * motion(tp))
+        if np.abs(out[0] - want).max() > 1e-12:
+            raise UnsupportedJointError(name, "JointModelMimic whose motion is not a revolute or prismatic "
+                                        "joint's", ["mimic of a one-coordinate revolute or prismatic joint"])
+    return c, i, place, np.asarray(ax, dtype=np.float64)
+
+
+def _snap_axis(ax: np.ndarray, size: float) -> np.ndarray:
+    """``ax`` (3,) of norm ``size``, made exact when it is within 1e-14 of a coordinate axis."""
+    tiny = np.abs(ax) <= 1e-14 * size
+    if tiny.sum() == 2:
+        return np.where(tiny, 0.0, np.sign(ax) * size)
+    return ax
+
+
 def compile_kinematics(model: pin.Model, joint_ids: Sequence[int] | None = None) -> Kinematics:
     """Compile the joints of ``model`` that ``joint_ids`` (and their ancestors) need.
 
@@ -167,6 +238,11 @@ def compile_kinematics(model: pin.Model, joint_ids: Sequence[int] | None = None)
     for i, j in enumerate(order):
         joint = model.joints[j]
         kind = joint.shortname()
+        if kind == "JointModelMimic":
+            p = model.parents[j]
+            parent[i] = index[p] if p > 0 else -1
+            code[i], idx_q[i], placement[i], axis[i] = _mimic_joint(model, j)
+            continue
         if kind not in JOINT_CODES:
             raise UnsupportedJointError(model.names[j], kind, JOINT_CODES)
         c = JOINT_CODES[kind]
@@ -235,10 +311,16 @@ def _joint_motion(c, q, k, i, ux, uy, uz):
     elif c == TRANSLATION:
         r = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
         t0, t1, t2 = q[k, i], q[k, i + 1], q[k, i + 2]
-    else:  # PLANAR
+    elif c == PLANAR:
         t0, t1 = q[k, i], q[k, i + 1]
         ca, sa = q[k, i + 2], q[k, i + 3]
         r = (ca, -sa, 0.0, sa, ca, 0.0, 0.0, 0.0, 1.0)
+    else:  # MIMIC_REVOLUTE: angle |axis| * q about axis / |axis|
+        n = np.sqrt(ux * ux + uy * uy + uz * uz)
+        if n == 0.0:
+            r = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+        else:
+            r = _axis_rotation(ux / n, uy / n, uz / n, np.cos(n * q[k, i]), np.sin(n * q[k, i]))
     return r, t0, t1, t2
 
 

@@ -14,7 +14,7 @@ import pytest
 
 from elcaps.geometry.narrowphase import distance
 from elcaps.geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere
-from test_narrowphase_support import coal_convex, coal_distance, coal_object, ellcap_bracket, random_rotation
+from helpers import coal_convex, coal_distance, coal_object, ellcap_bracket, random_rotation
 
 _IDENTITY = coal.Transform3s()
 

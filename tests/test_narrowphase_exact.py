@@ -13,7 +13,7 @@ from elcaps.geometry.narrowphase.ellipse import closest_point_ellipse, closest_p
 from elcaps.geometry.narrowphase.kernels import overlap, signed_distance, signed_distance_value
 from elcaps.geometry.narrowphase.reference import exact_segment_distance
 from elcaps.geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere
-from test_narrowphase_support import (
+from helpers import (
     KINDS,
     capsule_ends,
     coal_distance,

@@ -19,7 +19,7 @@ from elcaps.geometry.narrowphase.newton import (
     separation_bound,
 )
 from elcaps.geometry.shapes import EllipticalCapsule
-from test_narrowphase_support import random_rotation, random_shape
+from helpers import random_rotation, random_shape
 
 KINDS = ("sphere", "capsule", "ellipsoid", "elliptical_capsule")
 CODE = {"sphere": 0, "capsule": 1, "ellipsoid": 2, "elliptical_capsule": 3}

@@ -10,7 +10,7 @@ import pytest
 from elcaps.geometry.narrowphase import PaperContact, distance
 from elcaps.geometry.narrowphase.kernels import paper_collide
 from elcaps.geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere
-from test_narrowphase_support import KINDS, random_shape
+from helpers import KINDS, random_shape
 
 EX, EY, EZ = np.eye(3)
 P = Capsule([0, 0, 0], [1, 0, 0], 0.1)  # end p0 at x = 0, end p1 at x = 1

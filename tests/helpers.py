@@ -1,4 +1,5 @@
-"""Shared helpers for the narrow-phase tests: random shapes and coal references (no tests here)."""
+"""Helpers shared by the test modules (test modules never import each other): random shapes and
+coal references for the narrow-phase tests. No tests here."""
 
 from __future__ import annotations
 

@@ -178,3 +178,28 @@ def test_exception_lists_are_current():
         assert (SRC / rel).is_file(), rel
     for rel in PENDING_SPLIT:
         assert len((SRC / rel).read_text().splitlines()) > MAX_LINES, f"{rel} is split: remove it from PENDING_SPLIT"
+
+
+TESTS = Path(__file__).resolve().parent
+
+#: Test modules that still import another test module (move the shared helper to tests/helpers.py).
+PENDING_TEST_IMPORTS = {("test_checker_exact", "test_exact_tier")}
+
+
+def _test_module_imports() -> set[tuple[str, str]]:
+    """(importer, imported) pairs among the test modules, by ``ast``."""
+    names = {p.stem for p in TESTS.glob("test_*.py")}
+    found = set()
+    for path in TESTS.glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+            targets = [a.name for a in node.names] if isinstance(node, ast.Import) else \
+                [node.module or ""] if isinstance(node, ast.ImportFrom) and not node.level else []
+            found.update((path.stem, t.split(".")[0]) for t in targets if t.split(".")[0] in names)
+    return found
+
+
+def test_test_modules_do_not_import_each_other():
+    """Shared test helpers live in tests/helpers.py; a test module never imports another one."""
+    found = _test_module_imports()  # the pending pair being found shows the scan sees imports
+    assert found <= PENDING_TEST_IMPORTS, sorted(found - PENDING_TEST_IMPORTS)
+    assert PENDING_TEST_IMPORTS <= found, f"fixed, remove from PENDING_TEST_IMPORTS: {PENDING_TEST_IMPORTS - found}"

@@ -16,9 +16,11 @@ from . import kernels as batch
 from . import overlap
 from .exact.tier import MODES as EXACT_MODES
 from .exact.tier import ExactTier
+from .query import Query
 
 METHODS = ("exact", "paper")
 SERIAL_MAX = batch.CHUNK  # batches up to this size run on the calling thread
+_F64 = np.dtype(np.float64)
 ORDER_SAMPLES = 64  # random configurations that order the pairs of in_collision (most colliding first)
 ORDER_SEED = 20261212
 
@@ -205,6 +207,14 @@ class Checker:
         when the hulls overlap; ``"meshes"``: coal's, ≥ 0, where 0 means touching or intersecting);
         the others keep the shapes' value, a lower bound of the exact one.
         """
+        if self.exact_tier is None and type(q) is np.ndarray and q.dtype is _F64 and q.flags.c_contiguous:
+            # one configuration or a small batch: validated inside the packed kernel (check/query.py)
+            fast_query = self._query()
+            if fast_query is not None:
+                fast = fast_query.checker_distances(q, *((0.0, False) if cutoff is None
+                                                         else (_check_cutoff(cutoff), True)))
+                if fast is not None:
+                    return fast
         Q, single = self.robot.check_configurations(q)
         use_cutoff = cutoff is not None
         c = _check_cutoff(cutoff) if use_cutoff else 0.0
@@ -237,6 +247,12 @@ class Checker:
         With the exact tier (``exact=``), a configuration the shapes call free is free; the others
         are decided on the exact geometry for their overlapping pairs only (stopping at the first).
         """
+        if self.exact_tier is None and type(q) is np.ndarray and q.dtype is _F64 and q.flags.c_contiguous:
+            fast_query = self._query()
+            if fast_query is not None:
+                hit = fast_query.checker_in_collision(q)  # validated inside the packed kernel
+                if hit is not None:
+                    return hit
         Q, single = self.robot.check_configurations(q)
         Q = np.ascontiguousarray(Q)
         out = self._shapes_in_collision(Q)
@@ -268,6 +284,19 @@ class Checker:
         out = self._flags(np.ascontiguousarray(Q), _check_cutoff(cutoff))
         return out[0] if single else out
 
+    def motion_free(self, q0: np.ndarray, q1: np.ndarray, resolution: float | None = None,
+                    max_step: float | None = None, earliest: bool = False):
+        """:func:`elcaps.check.motion.motion_free` with this checker (and its exact tier, if any)."""
+        from . import motion
+        return motion.motion_free(self, q0, q1, motion.DEFAULT_RESOLUTION if resolution is None else resolution,
+                                  max_step, self.exact_tier, earliest)
+
+    def path_free(self, path: np.ndarray, resolution: float | None = None, max_step: float | None = None) -> bool:
+        """:func:`elcaps.check.motion.path_free` with this checker (and its exact tier, if any)."""
+        from . import motion
+        return motion.path_free(self, path, motion.DEFAULT_RESOLUTION if resolution is None else resolution,
+                                max_step, self.exact_tier)
+
     def _flags(self, Q: np.ndarray, cutoff: float) -> np.ndarray:
         out = np.empty((Q.shape[0], self.n_pairs), dtype=np.bool_)
         args = (Q, self._kin, self._shapes, self._sp, self._n_round, cutoff, out)
@@ -288,6 +317,21 @@ class Checker:
             with numba.parallel_chunksize(1):
                 batch.in_collision_batch(*args, batch.chunk_size(Q.shape[0], numba.get_num_threads()))
         return out
+
+    def query(self) -> Query:
+        """A bound :class:`~elcaps.check.query.Query` for one configuration at a time at low overhead
+        (preallocated buffers; ``q`` validated inside the kernel). Results equal this checker's."""
+        return Query(self)
+
+    def _query(self) -> Query | None:
+        """The checker's own Query (packed data and scratch), built on first use; None while
+        ``__init__`` has not finished (its own calls take the general path)."""
+        found = self.__dict__.get("_own_query")
+        if found is None:
+            if "_first" not in self.__dict__:
+                return None
+            found = self.__dict__["_own_query"] = Query(self)
+        return found
 
     def min_distance(self, q: np.ndarray) -> float | np.ndarray:
         """Smallest signed distance over the active pairs: float, or (N,) for q (N, nq).
@@ -329,7 +373,7 @@ class Checker:
         """
         q = self._single(q)
         model, data = self.robot.model, self._data
-        _, wa, wb, normal, best_a, best_b = self._witnesses(q)
+        dist, wa, wb, normal, best_a, best_b = self._witnesses(q)
         pin.computeJointJacobians(model, data, q)
         kin = self.kinematics
         jac = np.zeros((kin.njoints + 1, 6, model.nv))  # row 0: the universe
@@ -345,7 +389,21 @@ class Checker:
             return (np.einsum("pi,pij->pj", normal, jac[j, :3])
                     + np.einsum("pi,pij->pj", np.cross(r, normal), jac[j, 3:]))
 
-        return side(jb, wb) - side(ja, wa)
+        out = side(jb, wb) - side(ja, wa)
+        if self.exact_tier is not None:  # the exact pairs: from their witness points
+            flagged = np.flatnonzero(dist < 0.0)
+            if len(flagged):
+                d, pa, pb = self.exact_tier.witnesses(q, flagged)
+                gap = pb - pa
+                size = np.linalg.norm(gap, axis=1)
+                ok = size > 0.0  # (coincident witnesses: no direction, the shapes' row is kept)
+                normal = np.where(d[:, None] < 0.0, -gap, gap)[ok] / size[ok, None]  # (read by side())
+                rows = flagged[ok]
+                link_joint = [[kin.index_of(int(model.frames[self.robot.frame_ids[link]].parentJoint)) + 1
+                               for link in self.pairs[p]] for p in rows]
+                ja, jb = (np.array([j[k] for j in link_joint], dtype=np.int64) for k in (0, 1))
+                out[rows] = side(jb, pb[ok]) - side(ja, pa[ok])
+        return out
 
     def _single(self, q: np.ndarray) -> np.ndarray:
         Q, single = self.robot.check_configurations(q)

@@ -32,6 +32,7 @@ PENDING_SPLIT = {
     "elcaps/validation/validate.py": "validation engine + result type + mesh oracles",
     "elcaps/robot/model.py": "Robot + load_robot",
     "elcaps/tools/bench.py": "benchmark + MuJoCo model building",
+    "elcaps/robot/kinematics.py": "the Python compile step + its numba kernels (grew with mimic joints)",
 }
 
 LOWER = ("elcaps.robot", "elcaps.geometry")

@@ -344,6 +344,7 @@ def load_robot(
     srdf: str | os.PathLike | None = None,
     free_flyer: bool | None = None,
     accept_srdf: bool = False,
+    mimic: bool = True,
 ) -> Robot:
     """Load a robot by known name (``talos``, ``g1``, ``panda``, ``ur5``, ``paper-humanoid``) or URDF path.
 
@@ -357,6 +358,13 @@ def load_robot(
         example-robot-data loader does, URDF paths to False.
     accept_srdf : follow the SRDF's disabled pairs exactly, also those the shipped audit table
         (``elcaps.robot.srdf.KNOWN_UNSAFE_SRDF``) saw collide on the meshes (default: they stay active).
+    mimic : load URDF ``<mimic>`` joints as Pinocchio mimic joints (default True; see docs/mimic.md):
+        they have no coordinate of their own (``q_secondary = multiplier * q_primary + offset``), so
+        ``nq`` counts only the primaries (Panda: 8). If Pinocchio cannot build them (it needs every
+        primary before its mimics in its depth-first joint order), they are loaded as independent
+        joints and a ``MimicJointWarning`` names them. A ``fixed`` joint with a ``<mimic>`` (Talos's
+        grippers in ``talos_reduced.urdf``) stays fixed, as the URDF declares, with a
+        ``MimicJointWarning``. False: Pinocchio's ``mimic=False`` (mimic joints independent).
 
     The SRDF is checked once the robot is built (``elcaps.robot.structure.check_srdf``): another robot's
     SRDF raises :class:`MalformedSRDFError`, unknown names give an ``SRDFNameWarning``, a
@@ -383,10 +391,8 @@ def load_robot(
     link_parent, joint_type = parse_urdf_tree(urdf, dirs)
     try:
         root_joint = [pin.JointModelFreeFlyer()] if ff else []
-        model = pin.buildModelFromUrdf(str(urdf), *root_joint)
         # relative mesh paths are resolved against the URDF's folder, as the URDF spec intends
-        collision = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.COLLISION,
-                                          package_dirs=[str(urdf.parent), *dirs])
+        model, collision = _build_models(urdf, root_joint, [str(urdf.parent), *dirs], bool(mimic))
     except (RuntimeError, ValueError) as exc:
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise MalformedURDFError(str(urdf), reason) from None
@@ -435,6 +441,51 @@ def _load_srdf(robot: Robot, srdf_path: Path) -> None:
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         warnings.warn(f"{srdf_path}: Pinocchio rejected its group states ({reason}); no reference "
                       f"configurations loaded, its disabled pairs are still used", SRDFNameWarning, stacklevel=4)
+
+
+class MimicJointWarning(UserWarning):
+    """A URDF ``<mimic>`` joint loaded otherwise than Pinocchio's ``mimic=True`` would (see load_robot)."""
+
+
+def _build_models(urdf: Path, root_joint: list, package_dirs: list[str], mimic: bool
+                  ) -> tuple[pin.Model, pin.GeometryModel]:
+    """Pinocchio model and collision model of ``urdf``, mimic joints as :func:`load_robot` documents."""
+    import warnings
+
+    if mimic:
+        frozen = _fixed_mimics(urdf)
+        if frozen:
+            warnings.warn(f"{urdf.name}: fixed joints carry a <mimic> of a moving joint; the URDF declares them "
+                          f"fixed, so their links do not follow the primary (Pinocchio 4.1 cannot build them as "
+                          f"mimics here): {', '.join(frozen)}", MimicJointWarning, stacklevel=4)
+    try:
+        model = pin.buildModelFromUrdf(str(urdf), *root_joint, mimic=mimic)
+    except (RuntimeError, ValueError) as exc:
+        if not mimic or "mimic" not in str(exc).lower():
+            raise
+        model = pin.buildModelFromUrdf(str(urdf), *root_joint)
+        warnings.warn(f"{urdf.name}: Pinocchio cannot build its mimic joints ({str(exc).splitlines()[0]}); "
+                      f"they are loaded as independent joints with their own coordinates: "
+                      f"{', '.join(_mimic_joint_names(urdf))}", MimicJointWarning, stacklevel=4)
+    collision = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.COLLISION, package_dirs=package_dirs)
+    return model, collision
+
+
+def _fixed_mimics(urdf: Path) -> list[str]:
+    """Names of the fixed joints of ``urdf`` that carry a ``<mimic>`` of a moving joint."""
+    import xml.etree.ElementTree as ET
+
+    joints = ET.parse(urdf).getroot().findall("joint")  # parse_urdf_tree has already checked the XML
+    kinds = {j.get("name"): j.get("type") for j in joints}
+    return [j.get("name", "") for j in joints if j.get("type") == "fixed" and j.find("mimic") is not None
+            and kinds.get(j.find("mimic").get("joint")) in ("revolute", "continuous", "prismatic")]
+
+
+def _mimic_joint_names(urdf: Path) -> list[str]:
+    """Names of the joints of ``urdf`` that carry a ``<mimic>``."""
+    import xml.etree.ElementTree as ET
+
+    return [j.get("name", "") for j in ET.parse(urdf).getroot().findall("joint") if j.find("mimic") is not None]
 
 
 def _count_visual_links(urdf: Path) -> int:

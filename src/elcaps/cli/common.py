@@ -118,7 +118,7 @@ NEGATIVE_VECTOR = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?(,.*)?$")
 
 def accept_negative_vectors(parser: argparse.ArgumentParser) -> None:
     """Let ``--q -0.1,0.2,...`` through without the ``=`` (argparse only knows ``-0.1`` alone)."""
-    parser._negative_number_matcher = NEGATIVE_VECTOR  # type: ignore[attr-defined]
+    parser._negative_number_matcher = NEGATIVE_VECTOR
 
 
 def add_configuration_arguments(parser: argparse.ArgumentParser, group=None, q_file: bool = True) -> None:

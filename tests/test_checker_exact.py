@@ -98,3 +98,27 @@ def test_meshes_equal_compute_collisions_many(checkers, name):
     want = MeshOracle(ch.robot, ch.pairs).collisions(Q)
     np.testing.assert_array_equal(ch.colliding_pairs(Q), want)
     np.testing.assert_array_equal(ch.in_collision(Q), want.any(axis=1))
+
+
+def test_distance_jacobian_of_exact_pairs_matches_finite_differences(checkers):
+    """Hull pairs, separated and overlapping: the witness-point Jacobian against central differences
+    of ``distances`` (the same exact tier), on pairs whose shapes overlap."""
+    import pinocchio as pin
+
+    ch = checkers("panda", "hulls")
+    robot = ch.robot
+    Q = robot.random_configurations(100, seed=37)
+    rows = np.argwhere(checkers("panda", None).distances(Q) < 0)[:8]
+    assert len(rows) >= 4
+    signs = set()
+    for i, p in rows:
+        q, eps = Q[i], 1e-6
+        fd = np.empty(robot.model.nv)
+        for k in range(robot.model.nv):
+            e = np.zeros(robot.model.nv)
+            e[k] = eps
+            fd[k] = (ch.distances(pin.integrate(robot.model, q, e))[p]
+                     - ch.distances(pin.integrate(robot.model, q, -e))[p]) / (2 * eps)
+        np.testing.assert_allclose(ch.distance_jacobian(q)[p], fd, atol=1e-6)
+        signs.add(bool(ch.distances(q)[p] < 0))
+    assert signs == {True, False}  # both EPA (overlapping hulls) and GJK rows were checked

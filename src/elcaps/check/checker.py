@@ -13,7 +13,7 @@ from ..geometry.shapes import CAPSULE
 from ..robot.kinematics import Kinematics, compile_kinematics
 from ..robot.model import Robot
 from . import kernels as batch
-from . import overlap
+from . import overlap, reductions
 from .exact.tier import MODES as EXACT_MODES
 from .exact.tier import ExactTier
 from .query import Query
@@ -336,11 +336,16 @@ class Checker:
     def min_distance(self, q: np.ndarray) -> float | np.ndarray:
         """Smallest signed distance over the active pairs: float, or (N,) for q (N, nq).
 
-        ``inf`` when there are no pairs.
+        ``inf`` when there are no pairs. Batches stream in chunks (:mod:`elcaps.check.reductions`):
+        memory beyond ``q`` is 20 bytes per configuration, not the ``(N, P)`` distance matrix; the
+        values are those of ``distances(q).min(axis=-1)``, bit for bit.
         """
-        d = self.distances(q)
-        m = d.min(axis=-1, initial=np.inf)
-        return float(m) if np.ndim(m) == 0 else m
+        if self.exact_tier is not None or np.ndim(q) == 1:
+            d = self.distances(q)
+            m = d.min(axis=-1, initial=np.inf)
+            return float(m) if np.ndim(m) == 0 else m
+        Q, _ = self.robot.check_configurations(q)
+        return reductions.reduce(self, np.ascontiguousarray(Q))[0]
 
     def witnesses(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """For one configuration ``q (nq,)``: distances (P,), witness points on A and on B (P, 3)

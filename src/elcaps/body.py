@@ -15,6 +15,7 @@ from ._io import atomic_write_text
 from .errors import (
     ElcapsError,
     ElcapsWarning,
+    InvalidValueError,
     ModelFormatError,
     ModelMismatchError,
     RobotFileNotFoundError,
@@ -81,8 +82,14 @@ class BodyModel:
         return [s.shape for s in self.shapes if s.link == link]
 
     def with_pairs(self, pairs: Iterable[Sequence[str]]) -> BodyModel:
-        """A copy with another active pair list."""
-        return BodyModel(self.robot, self.urdf, list(self.shapes), [(a, b) for a, b in pairs],
+        """A copy with another active pair list (each pair two link names, else :class:`InvalidValueError`)."""
+        checked = []
+        for p in pairs:
+            pair = tuple(p)
+            if len(pair) != 2 or not all(isinstance(x, str) for x in pair):
+                raise InvalidValueError("pair", _preview(p), "two link names (link_a, link_b)")
+            checked.append((pair[0], pair[1]))
+        return BodyModel(self.robot, self.urdf, list(self.shapes), checked,
                          dict(self.fit), dict(self.extra), self.urdf_identity)
 
     def stamped(self, robot: Robot) -> BodyModel:

@@ -41,6 +41,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--cutoff", type=non_negative_float, default=None, metavar="METRES",
                    help="report min(distance, METRES), METRES >= 0: pairs farther apart are not computed "
                         "exactly")
+    p.add_argument("--exact", choices=("hulls", "meshes"), default=None,
+                   help="decide the pairs the shapes cannot clear on each geometry's convex hull or on the "
+                        "meshes (coal); default: the shapes alone")
     add_json_argument(p)
     p.set_defaults(func=run)
 
@@ -88,26 +91,28 @@ def run(args: argparse.Namespace) -> int:
     pairs, source = active_pairs(robot, body, args)
     if sorted(pairs) != sorted(map(tuple, body.pairs)):
         body = body.with_pairs(pairs)
-    checker = Checker(robot, body, method=args.method)
+    checker = Checker(robot, body, method=args.method, exact=args.exact)
     d = checker.distances(q, cutoff=args.cutoff)
     hit = np.asarray(checker.in_collision(q), dtype=bool)
+    colliding = np.asarray(checker.colliding_pairs(q), dtype=bool).reshape(len(q), -1)
     closest = d.argmin(axis=1) if checker.n_pairs else np.zeros(len(q), dtype=int)
     if args.json:
         print_json({
-            "robot": robot.name, "method": args.method, "cutoff": args.cutoff, "configurations": q,
+            "robot": robot.name, "method": args.method, "exact": args.exact, "cutoff": args.cutoff,
+            "configurations": q,
             "pairs": [list(p) for p in checker.pairs], "pairs_source": source, "distances": d,
             "in_collision": hit, "min_distance": d.min(axis=1, initial=np.inf),
         })
         return 0
     print(f"{robot.name}: checking {checker.n_pairs} active link pairs ({source}), {len(body.shapes)} shapes, "
-          f"method {args.method}")
+          f"method {args.method}" + (f", exact tier {args.exact}" if args.exact else ""))
     rows = []
     for k in range(len(q)):
         row: dict[str, object] = {"config": k, "in_collision": "yes" if hit[k] else "no"}
         if checker.n_pairs:
             p = closest[k]
             row.update({"min_distance_m": float(d[k, p]), "closest_pair": " - ".join(checker.pairs[p]),
-                        "pairs_colliding": int((d[k] < 0).sum())})
+                        "pairs_colliding": int(colliding[k].sum())})
         rows.append(row)
     print(format_table(rows))
     print(summary_line(checker, d, hit))

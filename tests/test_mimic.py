@@ -64,7 +64,7 @@ def _assert_compiled_matches_pinocchio(robot, n=200, seed=3):
 def synthetic(tmp_path_factory):
     path = tmp_path_factory.mktemp("mimic") / "mimics.urdf"
     path.write_text(SYNTHETIC)
-    return load_robot(path)
+    return load_robot(path, mimic=True)
 
 
 def test_synthetic_mimics_scaling_and_offset(synthetic):
@@ -82,13 +82,13 @@ def test_synthetic_mimics_scaling_and_offset(synthetic):
 def test_compiled_kinematics_matches_pinocchio_with_mimics(urdf):
     with warnings.catch_warnings():
         warnings.simplefilter("error", MimicJointWarning)
-        robot = load_robot(ROBOTS / urdf)
+        robot = load_robot(ROBOTS / urdf, mimic=True)
     assert any(j.shortname() == "JointModelMimic" for j in robot.model.joints)
     _assert_compiled_matches_pinocchio(robot)
 
 
 def test_panda_fingers_are_coupled():
-    robot = elcaps.robot.model.load_robot("panda")
+    robot = elcaps.robot.model.load_robot("panda", mimic=True)
     assert robot.nq == 8 and robot.nv == 8
     assert robot.neutral().shape == (8,) and robot.lower.shape == (8,)
     q = robot.random_configurations(50, seed=5)
@@ -108,24 +108,24 @@ def test_panda_fingers_are_coupled():
     pin.updateGeometryPlacements(robot.model, data, robot.collision_model, gdata, q[0])
 
 
-def test_mimic_off_keeps_the_old_model():
-    assert load_robot("panda", mimic=False).nq == 9
+def test_mimic_off_is_the_default_and_keeps_pinocchios_model():
+    assert load_robot("panda").nq == load_robot("panda", mimic=False).nq == 9
 
 
 def test_unbuildable_mimics_warn_and_fall_back():
     with pytest.warns(MimicJointWarning, match="independent joints"):
-        robot = load_robot(ROBOTS / "romeo_description/urdf/romeo.urdf")
+        robot = load_robot(ROBOTS / "romeo_description/urdf/romeo.urdf", mimic=True)
     _assert_compiled_matches_pinocchio(robot, n=20)
 
 
 def test_talos_fixed_mimics_are_named():
     with pytest.warns(MimicJointWarning, match="gripper_left_fingertip_2_joint"):
-        robot = load_robot("talos")
+        robot = load_robot("talos", mimic=True)
     assert robot.nq == 39
 
 
 def test_checker_on_panda_matches_distance_on_pinocchio_poses():
-    robot = load_robot("panda")
+    robot = load_robot("panda", mimic=True)
     body = BodyModel.load(shipped_model_path("panda"), robot.links)
     body.check_robot(robot)
     checker = elcaps.Checker(robot, body)

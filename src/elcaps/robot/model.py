@@ -344,7 +344,7 @@ def load_robot(
     srdf: str | os.PathLike | None = None,
     free_flyer: bool | None = None,
     accept_srdf: bool = False,
-    mimic: bool = True,
+    mimic: bool = False,
 ) -> Robot:
     """Load a robot by known name (``talos``, ``g1``, ``panda``, ``ur5``, ``paper-humanoid``) or URDF path.
 
@@ -358,9 +358,12 @@ def load_robot(
         example-robot-data loader does, URDF paths to False.
     accept_srdf : follow the SRDF's disabled pairs exactly, also those the shipped audit table
         (``elcaps.robot.srdf.KNOWN_UNSAFE_SRDF``) saw collide on the meshes (default: they stay active).
-    mimic : load URDF ``<mimic>`` joints as Pinocchio mimic joints (default True; see docs/mimic.md):
-        they have no coordinate of their own (``q_secondary = multiplier * q_primary + offset``), so
-        ``nq`` counts only the primaries (Panda: 8). If Pinocchio cannot build them (it needs every
+    mimic : load URDF ``<mimic>`` joints as Pinocchio mimic joints (default False; see docs/mimic.md).
+        False is Pinocchio's and example-robot-data's convention (Panda has nq 9): each mimic joint is
+        an independent joint with its own coordinate and limits, which covers every configuration the
+        coupled robot can reach (so no collision of the real robot is missed) plus some it cannot.
+        True couples them: they have no coordinate of their own
+        (``q_secondary = multiplier * q_primary + offset``), so ``nq`` counts only the primaries (Panda: 8). If Pinocchio cannot build them (it needs every
         primary before its mimics in its depth-first joint order), they are loaded as independent
         joints and a ``MimicJointWarning`` names them. A ``fixed`` joint with a ``<mimic>`` (Talos's
         grippers in ``talos_reduced.urdf``) stays fixed, as the URDF declares, with a

@@ -16,7 +16,7 @@ from ..body import BodyModel, LinkShape
 from ..errors import InvalidValueError, UnknownLinkError
 from ..geometry.shapes import Shape, shape_from_dict
 from ..robot.structure import default_pairs
-from .clearance import clearance_planes, reference_configurations
+from .clearance import clearance_planes, overlapping_separated, reference_configurations, swept_separators
 from .multi import MAX_SHAPES, certify_union, fit_link_shapes
 from .refine import REFERENCE_WEIGHT, merge_raw, reduce_planes, sampled_planes
 from .refine import SAMPLES as REFINE_SAMPLES
@@ -27,6 +27,7 @@ FIT_VERSION = 1
 DEFAULT_MAX_OVERSHOOT = 0.05  # metres (Hausdorff distance from a shape to its link hull)
 ROUNDING_MARGIN = 1e-9  # metres every fitted shape is grown by against rounding in the model file
 MODES = ("auto", *KINDS)
+SEPARATE_ROUNDS = 2  # refits adding the separators of pairs whose shapes still touch
 
 
 def _kinds_for(mode: str) -> tuple[str, ...]:
@@ -134,7 +135,7 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
         max_overshoot: float | None = DEFAULT_MAX_OVERSHOOT, pairs: Sequence[Sequence[str]] | None = None,
         progress: bool = False, max_shapes: int = MAX_SHAPES,
         keep_clear: str | Sequence[np.ndarray] | None = "reference", refine: int = 0,
-        refine_samples: int = REFINE_SAMPLES) -> BodyModel:
+        refine_samples: int = REFINE_SAMPLES, separate: bool = True) -> BodyModel:
     """Fit certified-enclosing, least-volume shapes to every link of ``robot`` with collision geometry.
 
     Parameters
@@ -162,6 +163,10 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
         separating half-space (a few per link after clustering) and refits those links. Fewer
         false positives for more shapes and fitting time; enclosure is unchanged.
     refine_samples : configurations per refinement round (default 300).
+    separate : give the active pairs that one or two joints move relative to each other the
+        separating half-spaces that hold in every configuration
+        (:func:`elcaps.fitting.clearance.swept_planes`), default True: such a pair's shapes stay
+        apart wherever its swept hulls are apart, instead of overlapping in every configuration.
 
     Returns
     -------
@@ -187,6 +192,7 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
     active = _check_pairs(robot, pairs) if pairs is not None else default_pairs(robot)
     configurations = _keep_clear_configurations(robot, keep_clear)
     planes = clearance_planes(robot, active, configurations) if configurations else {}
+    separators = swept_separators(robot, active) if separate else {}
 
     links = list(robot.links)
     bar: Any = None
@@ -209,7 +215,40 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
         return [one(link) for link in todo]
 
     results = dict(zip(links, fit_links(links, planes), strict=True))
+    used: set[tuple[str, str]] = set()
+
+    def separate_overlapping() -> None:
+        # pairs moved by one or two joints whose shapes touch although their swept hulls are
+        # apart: give both links the separator that holds in every configuration, refit them
+        for _ in range(SEPARATE_ROUNDS):
+            new = [p for p in overlapping_separated(robot, _body(robot, links, results, active), separators)
+                   if p not in used]
+            if not new:
+                return
+            used.update(new)
+            for pair in new:
+                for link, rows in separators[pair][1].items():
+                    planes[link] = np.vstack([planes[link], rows]) if link in planes else rows
+            todo = [link for link in links if any(link in p for p in new)]
+            if bar is not None:
+                bar.total += len(todo)
+                bar.refresh()
+            current = link_planes_now()
+            results.update(zip(todo, fit_links(todo, current), strict=True))
+
     raw: dict[str, np.ndarray] = {}
+
+    def link_planes_now() -> dict[str, np.ndarray]:
+        if not raw:
+            return planes
+        # the reference postures' and separators' half-spaces keep precedence over the sampled ones
+        out = {link: REFERENCE_WEIGHT * pl for link, pl in planes.items()}
+        for link, rows in raw.items():
+            extra = reduce_planes(robot.vertices(link), rows)
+            out[link] = extra if link not in planes else np.vstack([out[link], extra])
+        return out
+
+    separate_overlapping()
     rounds = []
     for r in range(refine_v):
         body = _body(robot, links, results, active)
@@ -218,25 +257,24 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
         rounds.append(int(sum(len(v) for v in new.values())) // 2)
         if not new:
             break
-        raw = merge_raw(raw, new)
-        # the reference postures' half-spaces keep precedence over the sampled ones
-        link_planes = {link: REFERENCE_WEIGHT * pl for link, pl in planes.items()}
-        for link, rows in raw.items():
-            extra = reduce_planes(robot.vertices(link), rows)
-            link_planes[link] = extra if link not in planes else np.vstack([link_planes[link], extra])
+        raw.update(merge_raw(raw, new))
+        link_planes = link_planes_now()
         todo = [link for link in links if link in new]
         if bar is not None:
             bar.total += len(todo)
             bar.refresh()
         results.update(zip(todo, fit_links(todo, link_planes), strict=True))
+        separate_overlapping()
     if bar is not None:
         bar.close()
     entries = [LinkShape(link, shape) for link in links for shape in results[link]]
     method = shapes if isinstance(shapes, str) else {"default": "auto", "overrides": dict(shapes)}
     settings = {"method": method, "margin": margin_v, "max_overshoot": overshoot_v,
                 "max_shapes": int(max_shapes), "keep_clear": sorted(configurations) if configurations else [],
+                "separate": bool(separate), "separated_pairs": sorted([list(p) for p in used]),
                 "version": FIT_VERSION}
     if refine_v:
         settings["refine"] = {"rounds": refine_v, "samples": samples_v, "seed": REFINE_SEED,
                               "pairs_separated": rounds}
-    return BodyModel(robot=robot.name, urdf=urdf_reference(robot), shapes=entries, pairs=active, fit=settings)
+    body = BodyModel(robot=robot.name, urdf=urdf_reference(robot), shapes=entries, pairs=active, fit=settings)
+    return body.stamped(robot) if hasattr(robot, "geometry_identity") else body

@@ -1,0 +1,75 @@
+"""Scale-out: validation throughput on the meshes (configurations per second) in-process, on 1 and on
+2 Dask worker processes, and the overhead per shard.
+
+Usage::
+
+    python benchmarks/scale_out.py [--robot panda] [--samples 2000] [--shard-size 100] [--no-distances]
+
+For each setting the same run (``elcaps.scale.run(ValidationJob(robot), samples, seed=0)``) is timed
+after a warm-up run, so every process has built its robot, checker and mesh oracle (once per
+process) and loaded the numba cache: the rate is the steady one. The cluster's start-up time is
+printed apart. The overhead per shard is measured with a job that does nothing (a pair-sampling job
+with no pairs): the wall time per shard of 2000 such shards on the 2-worker cluster, i.e. scheduling,
+pickling, the result's trip back and the driver's bookkeeping. Every run's report must equal the
+in-process one (checked, printed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+import warnings
+
+from elcaps.scale import PairSamplingJob, ValidationJob, run
+from elcaps.scale.runner import WORKER_ENV
+
+
+def timed(job, samples, shard_size, **where):
+    run(job, min(samples, 2 * shard_size), 1, shard_size=shard_size, **where)  # warm-up: every process builds
+    t = time.perf_counter()
+    result = run(job, samples, 0, shard_size=shard_size, **where)
+    return result, time.perf_counter() - t
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robot", default="panda")
+    parser.add_argument("--samples", type=int, default=2000)
+    parser.add_argument("--shard-size", type=int, default=100)
+    parser.add_argument("--no-distances", action="store_true", help="collisions only (no hull-distance gaps)")
+    parser.add_argument("--overhead-shards", type=int, default=2000)
+    args = parser.parse_args()
+    warnings.simplefilter("ignore")
+    from distributed import LocalCluster
+
+    job = ValidationJob(args.robot, distances=not args.no_distances)
+    rows = []
+    base, seconds = timed(job, args.samples, args.shard_size)
+    rows.append({"where": "in-process", "startup_s": 0.0, "seconds": seconds, "cfg_per_s": args.samples / seconds,
+                 "identical": True})
+    overhead = None
+    for n in (1, 2):
+        t = time.perf_counter()
+        with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                          env=dict(WORKER_ENV)) as cluster:
+            startup = time.perf_counter() - t
+            result, seconds = timed(job, args.samples, args.shard_size, scheduler=cluster.scheduler_address)
+            rows.append({"where": f"{n} worker(s)", "startup_s": startup, "seconds": seconds,
+                         "cfg_per_s": args.samples / seconds, "identical": result.report == base.report})
+            if n == 2:
+                null = PairSamplingJob(args.robot, pairs=())
+                _, null_s = timed(null, args.overhead_shards, 1, scheduler=cluster.scheduler_address)
+                overhead = null_s / args.overhead_shards
+    print(f"{args.robot}: {args.samples} configurations, shards of {args.shard_size}, "
+          f"{'collisions only' if args.no_distances else 'collisions + hull distances'}")
+    print(f"{'where':<14}{'start-up s':>12}{'run s':>10}{'cfg/s':>10}  identical")
+    for r in rows:
+        print(f"{r['where']:<14}{r['startup_s']:>12.2f}{r['seconds']:>10.2f}{r['cfg_per_s']:>10.1f}  {r['identical']}")
+    print(f"overhead per shard (empty job, {args.overhead_shards} shards, 2 workers): {1e3 * overhead:.2f} ms")
+    print(json.dumps({"robot": args.robot, "samples": args.samples, "shard_size": args.shard_size,
+                      "distances": not args.no_distances, "rows": rows, "overhead_per_shard_s": overhead}))
+
+
+if __name__ == "__main__":
+    main()

@@ -9,11 +9,14 @@ import re
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .._io import OutputPathError, probe_writable_folder, to_jsonable
+
+if TYPE_CHECKING:
+    from ..robot.model import Robot
 
 __all__ = [
     "OutputPathError", "check_output_dir", "check_output_file", "finite_float", "non_negative_float",
@@ -90,7 +93,7 @@ def positive_float(text: str) -> float:
     return value
 
 
-def parse_configuration(text: str, robot, flag: str = "--q") -> np.ndarray:
+def parse_configuration(text: str, robot: Robot, flag: str = "--q") -> np.ndarray:
     """A ``--q`` value, comma-separated numbers, as a checked (nq,) configuration of ``robot``.
 
     Raises :class:`~elcaps.errors.InvalidValueError` naming ``flag`` when a value is not a finite
@@ -137,14 +140,14 @@ def add_configuration_arguments(parser: argparse.ArgumentParser, group=None, q_f
     accept_negative_vectors(parser)
 
 
-def _joint_columns(robot) -> dict[str, tuple[int, int, str]]:
+def _joint_columns(robot: Robot) -> dict[str, tuple[int, int, str]]:
     """Joint name -> (idx_q, nq, Pinocchio short name) for the robot's joints (the universe left out)."""
     model = robot.model
     return {model.names[j]: (model.joints[j].idx_q, model.joints[j].nq, model.joints[j].shortname())
             for j in range(1, model.njoints)}
 
 
-def parse_joint_values(tokens: Sequence[str], robot, flag: str = "--q") -> np.ndarray:
+def parse_joint_values(tokens: Sequence[str], robot: Robot, flag: str = "--q") -> np.ndarray:
     """``joint=value`` tokens as a (nq,) configuration, the other joints at neutral.
 
     A value is the joint's angle (radians) or position (metres); a continuous joint's angle is
@@ -183,7 +186,7 @@ def parse_joint_values(tokens: Sequence[str], robot, flag: str = "--q") -> np.nd
     return q
 
 
-def parse_q_tokens(tokens: Sequence[str] | str, robot, flag: str = "--q") -> np.ndarray:
+def parse_q_tokens(tokens: Sequence[str] | str, robot: Robot, flag: str = "--q") -> np.ndarray:
     """A ``--q`` value: numbers (comma- or space-separated, nq of them) or ``joint=value`` tokens."""
     from ..errors import InvalidValueError
 
@@ -197,7 +200,7 @@ def parse_q_tokens(tokens: Sequence[str] | str, robot, flag: str = "--q") -> np.
     return parse_configuration(",".join(tokens), robot, flag)
 
 
-def state_configuration(robot, name: str, flag: str = "--state") -> np.ndarray:
+def state_configuration(robot: Robot, name: str, flag: str = "--state") -> np.ndarray:
     """The SRDF's named configuration ``name`` (nq,); the error lists the states there are."""
     from ..errors import InvalidValueError
 
@@ -211,7 +214,7 @@ def state_configuration(robot, name: str, flag: str = "--state") -> np.ndarray:
     return states[name]
 
 
-def read_q_file(path: str, robot, flag: str = "--q-file") -> np.ndarray:
+def read_q_file(path: str, robot: Robot, flag: str = "--q-file") -> np.ndarray:
     """Configurations (N, nq) from a ``.npy`` array or a ``.csv`` of numbers, one configuration a row."""
     from ..errors import InvalidValueError, RobotFileNotFoundError
 
@@ -238,7 +241,7 @@ def read_q_file(path: str, robot, flag: str = "--q-file") -> np.ndarray:
     return arr
 
 
-def configurations_from_args(robot, args: argparse.Namespace) -> np.ndarray | None:
+def configurations_from_args(robot: Robot, args: argparse.Namespace) -> np.ndarray | None:
     """(N, nq) from ``--q`` / ``--state`` / ``--q-file`` (whichever was given), or None."""
     if getattr(args, "q", None) is not None:
         return parse_q_tokens(args.q, robot)[None, :]
@@ -249,7 +252,7 @@ def configurations_from_args(robot, args: argparse.Namespace) -> np.ndarray | No
     return None
 
 
-def joint_names(robot) -> list[str]:
+def joint_names(robot: Robot) -> list[str]:
     """Names of the robot's joints in Pinocchio order (the universe left out)."""
     return list(robot.model.names[1:])
 
@@ -325,7 +328,7 @@ def add_robot_argument(parser: argparse.ArgumentParser, optional: bool = False, 
 SHIPPED_HELP = "; 'shipped': the model elcaps ships for talos, g1, panda, ur5"
 
 
-def model_file(value: str, robot) -> str:
+def model_file(value: str, robot: Robot) -> str:
     """A ``--model`` value as a path: ``shipped`` names the model elcaps ships for a known robot."""
     if value == "shipped":
         from ..robot.files import shipped_model_path

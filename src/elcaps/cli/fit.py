@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -18,6 +19,9 @@ from .common import (
     positive_int,
     print_json,
 )
+
+if TYPE_CHECKING:
+    from ..robot.model import Robot
 
 MODES = ("auto", "capsule", "sphere", "ellipsoid", "elliptical_capsule")
 
@@ -49,7 +53,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def link_rows(robot, body) -> list[dict]:
+def link_rows(robot: Robot, body) -> list[dict]:
     """One row per link: kind(s), shape count, total shape volume, hull volume, ratio."""
     from scipy.spatial import ConvexHull, QhullError
 

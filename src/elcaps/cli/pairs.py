@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
 from .common import (
     SHIPPED_HELP,
@@ -18,6 +19,9 @@ from .common import (
     print_json,
     seed,
 )
+
+if TYPE_CHECKING:
+    from ..robot.model import Robot
 
 #: Default sample count of the command: Talos (1,326 pairs on the meshes) in about a minute on 2 cores.
 CLI_SAMPLES = 10_000
@@ -71,7 +75,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _default_config(robot, name: str | None):
+def _default_config(robot: Robot, name: str | None):
     from ..errors import InvalidValueError
 
     if name is None:
@@ -142,7 +146,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _audit(args: argparse.Namespace, robot, matrix) -> int:
+def _audit(args: argparse.Namespace, robot: Robot, matrix) -> int:
     from ..collision_matrix import audit_pairs
     from ..robot.structure import srdf_disabled_pairs
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -21,6 +22,9 @@ from .common import (
 )
 from .fit import MODES
 
+if TYPE_CHECKING:
+    from ..robot.model import Robot
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("render", help="a picture of the fitted shapes over the meshes")
@@ -34,7 +38,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def configuration_from_args(robot, config: str | None, q) -> np.ndarray:
+def configuration_from_args(robot: Robot, config: str | None, q) -> np.ndarray:
     """The configuration named by ``--state``/``--config`` or ``--q`` (nq,), neutral when neither is given."""
     if q is not None:
         return parse_q_tokens(q, robot)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import TYPE_CHECKING
 
 from .common import (
     SHIPPED_HELP,
@@ -15,6 +16,9 @@ from .common import (
     positive_float,
     print_json,
 )
+
+if TYPE_CHECKING:
+    from ..robot.model import Robot
 
 PAPER = "paper-humanoid"
 PAPER_REDUCTION = 2.5  # percent, the paper's Section IV-A
@@ -51,7 +55,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _last_link(robot, joint: str) -> str:
+def _last_link(robot: Robot, joint: str) -> str:
     import pinocchio as pin
 
     model = robot.model
@@ -62,7 +66,7 @@ def _last_link(robot, joint: str) -> str:
     return model.frames[-1].name  # pragma: no cover - a joint always has a child body
 
 
-def _generic(args, robot):
+def _generic(args, robot: Robot):
     from ..body import BodyModel
     from ..errors import InvalidValueError
     from ..paper.workspace import arm_workspace, base_configuration, circular_variant, joint_values, static_links

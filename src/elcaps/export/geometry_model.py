@@ -9,6 +9,8 @@ elcaps' and at least elcaps' minus the two shapes' tolerances.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import pinocchio as pin
 
@@ -16,6 +18,9 @@ from ..body import BodyModel
 from ..errors import InvalidValueError
 from ..geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Shape, Sphere, frame_from_axis
 from .tessellation import DEFAULT_SUBDIVISIONS, enclosing_mesh
+
+if TYPE_CHECKING:
+    from ..robot.model import Robot
 
 
 def coal_shape(shape: Shape, subdivisions: int = DEFAULT_SUBDIVISIONS):
@@ -41,7 +46,7 @@ def coal_shape(shape: Shape, subdivisions: int = DEFAULT_SUBDIVISIONS):
     raise InvalidValueError("shape", type(shape).__name__, "sphere, capsule, ellipsoid or elliptical capsule")
 
 
-def to_geometry_model(robot, body: BodyModel, subdivisions: int = DEFAULT_SUBDIVISIONS) -> pin.GeometryModel:
+def to_geometry_model(robot: Robot, body: BodyModel, subdivisions: int = DEFAULT_SUBDIVISIONS) -> pin.GeometryModel:
     """The body's shapes as a ``pin.GeometryModel`` for ``robot.model``, with the active pairs.
 
     Geometry objects are named ``<link>_<k>`` (the k-th shape of the link, in the body's order) and

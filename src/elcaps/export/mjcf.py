@@ -15,6 +15,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
@@ -31,6 +32,9 @@ from ..robot.kinematics import (
     compile_kinematics,
 )
 from .tessellation import DEFAULT_SUBDIVISIONS, enclosing_mesh
+
+if TYPE_CHECKING:
+    from ..robot.model import Robot
 
 WORLD = "world"
 
@@ -53,7 +57,7 @@ def _body_names(model: pin.Model) -> dict[int, str]:
     return {j: names.get(j, model.names[j]) for j in range(1, model.njoints)}
 
 
-def mjcf_text(robot, body: BodyModel, subdivisions: int = DEFAULT_SUBDIVISIONS) -> str:
+def mjcf_text(robot: Robot, body: BodyModel, subdivisions: int = DEFAULT_SUBDIVISIONS) -> str:
     """The MJCF document (a string) of ``robot`` with ``body``'s shapes and active pairs."""
     body.check_links(robot.links)
     model = robot.model
@@ -155,12 +159,13 @@ def mjcf_text(robot, body: BodyModel, subdivisions: int = DEFAULT_SUBDIVISIONS) 
             f"{asset}<worldbody>\n{world}</worldbody>\n<contact>{contact}</contact>\n</mujoco>\n")
 
 
-def export_mjcf(robot, body: BodyModel, path: str | os.PathLike, subdivisions: int = DEFAULT_SUBDIVISIONS) -> Path:
+def export_mjcf(robot: Robot, body: BodyModel, path: str | os.PathLike,
+                subdivisions: int = DEFAULT_SUBDIVISIONS) -> Path:
     """Write :func:`mjcf_text` to ``path`` atomically (meshes are inline: one self-contained file)."""
     return atomic_write_text(path, mjcf_text(robot, body, subdivisions))
 
 
-def qpos_converter(robot, mj_model) -> Callable[[np.ndarray], np.ndarray]:
+def qpos_converter(robot: Robot, mj_model) -> Callable[[np.ndarray], np.ndarray]:
     """``qpos_of(q (N, nq)) -> (N, mj_model.nq)``: Pinocchio configurations as MuJoCo's qpos.
 
     Free-flyer quaternions go from (x, y, z, w) to (w, x, y, z); continuous joints' (cos, sin)

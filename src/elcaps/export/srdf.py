@@ -4,12 +4,16 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..body import BodyModel
 from ..robot.srdf import srdf_text
 
+if TYPE_CHECKING:
+    from ..robot.model import Robot
 
-def inactive_pairs(robot, body: BodyModel) -> dict[tuple[str, str], str]:
+
+def inactive_pairs(robot: Robot, body: BodyModel) -> dict[tuple[str, str], str]:
     """Every pair of the robot's collision links that ``body`` does not check, with a reason:
     ``Adjacent`` (joined by a joint), ``NoShape`` (a link without a fitted shape) or ``NotActive``."""
     from ..robot.structure import adjacent_pairs, all_pairs
@@ -27,7 +31,7 @@ def inactive_pairs(robot, body: BodyModel) -> dict[tuple[str, str], str]:
     return out
 
 
-def export_srdf(robot, body: BodyModel, path: str | os.PathLike) -> Path:
+def export_srdf(robot: Robot, body: BodyModel, path: str | os.PathLike) -> Path:
     """Write the SRDF of :func:`inactive_pairs` atomically; loading it back gives ``body.pairs``."""
     from .._io import atomic_write_text
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -26,6 +27,9 @@ from ..body import BodyModel
 from ..errors import InvalidValueError
 from ..geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Shape, Sphere, frame_from_axis
 from .tessellation import DEFAULT_SUBDIVISIONS, enclosing_mesh, obj_text
+
+if TYPE_CHECKING:
+    from ..robot.model import Robot
 
 _CAPSULE_TAG = "__elcaps_capsule__"
 
@@ -120,7 +124,7 @@ def urdf_with_shapes(urdf_path: str | os.PathLike, body: BodyModel, mesh_folder:
     return text, meshes
 
 
-def export_urdf(robot, body: BodyModel, path: str | os.PathLike, capsule_tags: bool = False,
+def export_urdf(robot: Robot, body: BodyModel, path: str | os.PathLike, capsule_tags: bool = False,
                 subdivisions: int = DEFAULT_SUBDIVISIONS) -> UrdfExport:
     """Write ``robot``'s URDF with the collision elements replaced by ``body``'s shapes.
 

@@ -25,8 +25,9 @@ def test_ruff_clean():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="mypy src/elcaps reports 58 errors in 19 files (restructure, issue 14): "
-                   "not yet clean; strict: this test fails once they are fixed, so drop the mark then")
+@pytest.mark.xfail(strict=True, reason="mypy src/elcaps reports 47 errors in 19 files (measured after brief R2, "
+                   "all in geometry/, fitting/, check/, robot/model, validation/, tools/, scale/): not yet clean; "
+                   "strict: this test fails once they are fixed, so drop the mark then")
 def test_mypy_clean():
     pytest.importorskip("mypy", reason="mypy is not installed")
     out = _run([sys.executable, "-m", "mypy", "src/elcaps"])

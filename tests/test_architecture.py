@@ -33,6 +33,7 @@ PENDING_SPLIT = {
     "elcaps/robot/model.py": "Robot + load_robot",
     "elcaps/tools/bench.py": "benchmark + MuJoCo model building",
     "elcaps/robot/kinematics.py": "the Python compile step + its numba kernels (grew with mimic joints)",
+    "elcaps/check/checker.py": "Checker front + distance_jacobian / motion delegation (grew past 400 in 8ff9233)",
 }
 
 LOWER = ("elcaps.robot", "elcaps.geometry")

@@ -518,31 +518,31 @@ OK, BAD_SHAPE, NOT_FINITE, NOT_UNIT = 0, 1, 2, 3
 UNIT_EXACT = 2e-12  # |norm² - 1| at most this counts as unit (elcaps.robot.model._EXACT)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")  # (views only: lets numba drop their refcounts)
 def _iseg(idata, k):
     s = idata[2 * k]
     return idata[s:s + idata[2 * k + 1]]
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")  # (views only: lets numba drop their refcounts)
 def _fseg(idata, fdata, k, ncol):
     s = idata[2 * k]
     n = idata[2 * k + 1]
     return fdata[s:s + n].reshape((n // ncol, ncol))
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")  # (views only: lets numba drop their refcounts)
 def _bseg(idata, bdata, k):
     s = idata[2 * k]
     return bdata[s:s + idata[2 * k + 1]].view(np.bool_)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")  # (views only: lets numba drop their refcounts)
 def _useg(idata, k):
     return _iseg(idata, k).view(np.uint64)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")  # (views only: lets numba drop their refcounts)
 def _unpack(fdata, idata, bdata):
     """The tuple form (kin, shapes, sp, sp_collision, rows, first) as views of the packed arrays."""
     kin = (_iseg(idata, I_PARENT), _iseg(idata, I_CODE), _iseg(idata, I_IDX_Q), _fseg(idata, fdata, F_PLACEMENT, 12),
@@ -566,7 +566,7 @@ def work_size(n_joints: int, n_shapes: int, n_gather: int, n_buffer: int) -> int
             + 9 * max(n_gather, n_shapes, 3) + n_buffer + n_shapes)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")  # (views only: lets numba drop their refcounts)
 def _work_views(work, n_joints, n_shapes, n_gather, n_buffer):
     """``(oMi, world, seg, gather, buffer, done)`` as views of ``work`` (the layout of :func:`_scratch`)."""
     o = 0
@@ -585,7 +585,7 @@ def _work_views(work, n_joints, n_shapes, n_gather, n_buffer):
     return oMi, world, seg, gather, buf, done
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")  # (views only: lets numba drop their refcounts)
 def _views(fdata, idata, bdata, work):
     meta = _iseg(idata, I_META)
     n_shapes = idata[2 * I_SHAPE_JOINT + 1]

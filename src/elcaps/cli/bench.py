@@ -37,6 +37,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--model", default=None, metavar="FILE",
                    help="second model for the elcaps/coal rows on other shapes (default: fit shapes=auto, one "
                         "shape per link)" + SHIPPED_HELP)
+    p.add_argument("--exact", choices=("hulls", "meshes"), default=None,
+                   help="instead: in_collision with the exact tier against coal computeCollisions on the meshes "
+                        "(auto fit, one shape per link, or --model), on all configurations and on those free on "
+                        "the meshes, with the speed-ups and the issue-15 targets")
+    p.add_argument("--coal-samples", type=positive_int, default=1000,
+                   help="with --exact: configurations coal runs on, of each kind (default: 1000)")
     p.add_argument("--no-shapes", action="store_true", help="skip the rows on the second model")
     add_json_argument(p)
     p.set_defaults(func=run)
@@ -59,6 +65,8 @@ def run(args: argparse.Namespace) -> int:
         log(f"fitting {robot.name} (shapes={shapes}, one shape per link)")
         return fit(robot, shapes=shapes, max_overshoot=None, max_shapes=1)
 
+    if args.exact:
+        return _run_exact(args, robot, model(args.model, "auto"), log)
     capsules = model(args.capsules, "capsule")
     shapes = None if args.no_shapes else model(args.model, "auto")
     if shapes is not None and sorted(map(tuple, shapes.pairs)) != sorted(map(tuple, capsules.pairs)):
@@ -73,6 +81,27 @@ def run(args: argparse.Namespace) -> int:
     print(format_table([{"name": r["name"], "us_per_config": r["us_per_config"],
                          "ratio_to_elcaps": r["ratio_to_elcaps"], "cpu_us_per_config": r["cpu_us_per_config"],
                          "configs": r["configs"]} for r in result["rows"]]))
+    print("checks: " + ", ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}"
+                                 for k, v in result["checks"].items()))
+    return 0
+
+
+def _run_exact(args: argparse.Namespace, robot, body, log) -> int:
+    from ..tools.bench import run_exact_benchmark
+
+    result = run_exact_benchmark(robot, body, args.exact, samples=args.samples, coal_samples=args.coal_samples,
+                                 seed=args.seed, log=log)
+    if args.json:
+        print_json(result)
+        return 0
+    print(f"{result['robot']}: {result['pairs']} active pairs, exact tier {result['mode']!r}; "
+          f"{result['samples']} random configurations, {result['free_samples']} of them free on the meshes; "
+          f"coal on the first {result['coal_samples']} of each; {result['threads']} threads")
+    print(format_table([{"name": r["name"], "us_per_config": r["us_per_config"], "configs": r["configs"],
+                         "coal / row": r["speedup"]} for r in result["rows"]]))
+    for kind, t in result["targets"].items():
+        print(f"target [{kind}]: coal / elcaps = {t['speedup']:.1f}x, target >= {t['target']:g}x: "
+              f"{'met' if t['met'] else 'NOT met'}")
     print("checks: " + ", ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}"
                                  for k, v in result["checks"].items()))
     return 0

@@ -39,6 +39,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="configurations with distances against the meshes' convex hulls (default 500)")
     p.add_argument("--mesh-distance-samples", type=non_negative_int, default=0, metavar="K",
                    help="configurations with distances against the meshes themselves (slow; default 0)")
+    p.add_argument("--exact", choices=("hulls", "meshes"), default=None,
+                   help="also measure the checker with its exact tier (flagged pairs decided on each geometry's "
+                        "convex hull, or by coal on the meshes): free rejection next to the shapes alone")
     p.add_argument("--no-capsule", action="store_true", help="skip the circular-capsule comparison fit")
     p.add_argument("--report", default=None, metavar="DIR",
                    help="write validation.md, validation.json and PNG charts into DIR")
@@ -59,7 +62,8 @@ def run(args: argparse.Namespace) -> int:
     body = BodyModel.load(model_file(args.model, robot), robot_links=robot.links) if args.model else None
     result = validate(robot, body, samples=args.samples, seed=args.seed, distance_samples=args.distance_samples,
                       mesh_distance_samples=args.mesh_distance_samples, capsule=not args.no_capsule,
-                      progress=not args.no_progress, accept_disabled=args.accept_srdf)
+                      progress=not args.no_progress, accept_disabled=args.accept_srdf,
+                      exact=args.exact)
     doc = result.to_dict()
     if args.report:
         from ..validation.report import write_report
@@ -78,7 +82,9 @@ def run(args: argparse.Namespace) -> int:
         for name, f in doc["fits"].items():
             rows.append({
                 "fit": name, "passed": "yes" if f["passed"] else "NO",
-                "free rejection %": _pct(f["free_rejection"]), "FN": f["false_negatives"],
+                "free rejection %": _pct(f["free_rejection"]),
+                **({f"with {args.exact} %": _pct(f["exact"]["free_rejection"])} if args.exact else {}),
+                "FN": f["false_negatives"],
                 "missed (off pairs)": f["missed_switched_off"],
                 "FP": f["false_positives"], "FP rate %": 100 * f["false_positive_rate"], "TP": f["true_positives"],
                 "enclosure %": 100 * f["enclosure"],
@@ -111,11 +117,19 @@ def free_rejection_lines(result) -> list[str]:
         if not f.free_configs:
             out.append(f"free rejection, {name}: no configuration is free on the meshes")
             continue
-        pairs = ", ".join(f"{r['pair'][0]}–{r['pair'][1]} {r['jointly']} ({r['alone']} alone)"
-                          for r in f.free_rejection_pairs[:5])
         out.append(f"free rejection, {name}: {f.free_rejected} of {f.free_configs} configurations free on the "
-                   f"meshes are called colliding ({100 * f.free_rejection:.1f} %)" + (f"; by {pairs}" if pairs else ""))
+                   f"meshes are called colliding by the shapes alone ({100 * f.free_rejection:.1f} %)"
+                   + _by(f.free_rejection_pairs))
+        if f.exact is not None:
+            out.append(f"free rejection, {name} + exact tier ({f.exact}): {f.exact_free_rejected} of "
+                       f"{f.free_configs} ({100 * f.exact_free_rejection:.1f} %)" + _by(f.exact_free_rejection_pairs)
+                       + f"; {f.exact_false_negatives} missed collisions")
     return out
+
+
+def _by(rows) -> str:
+    pairs = ", ".join(f"{r['pair'][0]}–{r['pair'][1]} {r['jointly']} ({r['alone']} alone)" for r in rows[:5])
+    return f"; by {pairs}" if pairs else ""
 
 
 def switched_off_lines(result) -> list[str]:

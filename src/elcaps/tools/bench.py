@@ -415,3 +415,99 @@ def run_benchmark(robot: Robot, capsules: BodyModel, shapes: BodyModel | None = 
 
     return {"robot": robot.name, "pairs": len(pairs), "shape_pairs": checker.n_shape_pairs, "samples": len(q),
             "threads": threads, "rows": rows, "checks": checks}
+
+
+# -- the exact tier against coal on the meshes (issue 15) -------------------------------------------
+EXACT_TARGETS = {"hulls": (30.0, 100.0), "meshes": (5.0, 10.0)}  # coal / elcaps: all, free on the meshes
+
+
+def _coal_collisions(robot: Robot, gm: pin.GeometryModel, q: np.ndarray) -> tuple[float, np.ndarray]:
+    """Wall seconds of ``computeCollisions(stop_at_first=True)`` over ``q (N, nq)`` and the (N,) verdicts."""
+    model, data, gd = robot.model, robot.model.createData(), pin.GeometryData(gm)
+    hit = np.zeros(len(q), dtype=bool)
+    t = time.perf_counter()
+    for k, qk in enumerate(q):
+        hit[k] = pin.computeCollisions(model, data, gm, gd, qk, True)
+    return time.perf_counter() - t, hit
+
+
+def run_exact_benchmark(robot: Robot, body: BodyModel, mode: str, samples: int = 10000, coal_samples: int = 1000,
+                        seed: int = 0, log: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """``Checker(robot, body, exact=mode).in_collision`` against coal's ``computeCollisions`` on the meshes.
+
+    Parameters
+    ----------
+    robot : Robot
+    body : BodyModel (its ``pairs`` are the active pairs of both sides).
+    mode : ``"hulls"`` or ``"meshes"``.
+    samples : random configurations of the elcaps batches.
+    coal_samples : how many of them coal runs on (one thread, stop at first); the same count of the
+        configurations free on the meshes for the "free" rows.
+    seed : seed of the configurations.
+    log : called with a progress line before each step.
+
+    Returns
+    -------
+    dict with ``robot``, ``mode``, ``pairs``, ``samples``, ``free_samples`` (configurations among
+    ``samples`` free on the meshes, decided by the ``"meshes"`` tier, which gives coal's verdict),
+    ``threads``, ``rows`` (``name``, ``us_per_config``, ``configs``, ``speedup`` = coal's µs per
+    configuration over the row's, on the same kind of configurations), ``targets`` (``{all, free}``:
+    ``{target, speedup, met}``) and ``checks``: on coal's configurations, collisions coal finds that
+    the tier misses (must be 0) and extra ones (0 with ``"meshes"``; hulls that overlap where the
+    meshes do not with ``"hulls"``).
+    """
+    from ..check.exact.tier import MODES
+
+    if mode not in MODES:
+        raise InvalidValueError("exact", mode, "one of " + ", ".join(MODES))
+    for name, value in (("samples", samples), ("coal_samples", coal_samples)):
+        if not isinstance(value, (int, np.integer)) or value < 1:
+            raise InvalidValueError(name, value, "a positive integer")
+    say = log or (lambda _msg: None)
+    q = robot.random_configurations(samples, seed=seed)
+    say(f"elcaps checker with the exact tier ({mode})")
+    checker = Checker(robot, body, exact=mode)
+    shapes_only = Checker(robot, body)
+    verdict = checker if mode == "meshes" else Checker(robot, body, exact="meshes")
+    say("configurations free on the meshes (the 'meshes' tier: coal's verdict)")
+    free_mask = ~np.asarray(verdict.in_collision(q), dtype=bool)
+    q_free = np.ascontiguousarray(q[free_mask])
+    threads = numba.get_num_threads()
+    rows: list[dict[str, Any]] = []
+    checks: dict[str, Any] = {}
+    gm = mesh_geometry_model(robot, checker.pairs)
+    coal_us: dict[str, float] = {}
+    hits: dict[str, np.ndarray] = {}
+    for kind, batch_q in (("all", q), ("free", q_free)):
+        if not len(batch_q):
+            continue
+        sub = batch_q[:coal_samples]
+        say(f"coal on the meshes, {len(sub)} configurations ({kind})")
+        wall, coal_hit = _coal_collisions(robot, gm, sub)
+        coal_us[kind] = wall / len(sub) * 1e6
+        rows.append({"name": f"coal meshes computeCollisions (stop at first), 1 thread [{kind}]",
+                     "us_per_config": coal_us[kind], "configs": len(sub), "speedup": 1.0})
+        say(f"elcaps in_collision, exact={mode}, batch of {len(batch_q)} ({kind})")
+        t_exact = _best_time(lambda bq=batch_q: checker.in_collision(bq), repeat=2 if mode == "meshes" else 3)[0]
+        us = t_exact / len(batch_q) * 1e6
+        rows.append({"name": f"elcaps in_collision exact={mode}, batch ({threads} threads) [{kind}]",
+                     "us_per_config": us, "configs": len(batch_q), "speedup": coal_us[kind] / us})
+        t_shapes = _best_time(lambda bq=batch_q: shapes_only.in_collision(bq), repeat=3)[0]
+        rows.append({"name": f"elcaps in_collision shapes alone, batch ({threads} threads) [{kind}]",
+                     "us_per_config": t_shapes / len(batch_q) * 1e6, "configs": len(batch_q),
+                     "speedup": coal_us[kind] / (t_shapes / len(batch_q) * 1e6)})
+        hits[kind] = np.asarray(checker.in_collision(sub), dtype=bool)
+        checks[f"{kind}_missed_vs_coal"] = int(np.count_nonzero(coal_hit & ~hits[kind]))  # must be 0
+        checks[f"{kind}_extra_vs_coal"] = int(np.count_nonzero(hits[kind] & ~coal_hit))  # 0 with meshes
+        checks[f"{kind}_coal_collision_fraction"] = float(coal_hit.mean())
+        checks[f"{kind}_shapes_collision_fraction"] = float(np.mean(shapes_only.in_collision(sub)))
+    targets = {}
+    for i, kind in enumerate(("all", "free")):
+        row = next((r for r in rows if r["name"].startswith("elcaps in_collision exact") and r["name"].endswith(
+            f"[{kind}]")), None)
+        target = EXACT_TARGETS[mode][i]
+        speedup = row["speedup"] if row else float("nan")
+        targets[kind] = {"target": target, "speedup": speedup, "met": bool(speedup >= target)}
+    return {"robot": robot.name, "mode": mode, "pairs": checker.n_pairs, "samples": len(q),
+            "free_samples": len(q_free), "coal_samples": coal_samples, "threads": threads, "rows": rows,
+            "targets": targets, "checks": checks}

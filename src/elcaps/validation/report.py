@@ -90,13 +90,21 @@ def false_positive_chart(result: ValidationResult, path: Path, k: int = TOP_PAIR
 def free_rejection_section(result: ValidationResult) -> list[str]:
     """Markdown lines: free rejection of every fit and the pairs responsible (the report leads with it)."""
     lines = ["## Free rejection", "",
-             "Among the configurations free on the meshes (active pairs), the fraction the shapes call colliding.", "",
-             "| fit | free on the meshes | called colliding | free rejection | pairs responsible (jointly / alone) |",
-             "|---|---|---|---|---|"]
+             "Among the configurations free on the meshes (active pairs), the fraction the shapes call colliding"
+             " (alone, and with the exact tier when it was measured).", "",
+             "| fit | checker | free on the meshes | called colliding | free rejection | "
+             "pairs responsible (jointly / alone) |",
+             "|---|---|---|---|---|---|"]
+
+    def responsible(rows) -> str:
+        return ", ".join(f"{r['pair'][0]} – {r['pair'][1]} ({r['jointly']} / {r['alone']})" for r in rows[:5]) or "–"
+
     for name, f in result.fits.items():
-        pairs = ", ".join(f"{r['pair'][0]} – {r['pair'][1]} ({r['jointly']} / {r['alone']})"
-                          for r in f.free_rejection_pairs[:5]) or "–"
-        lines.append(f"| {name} | {f.free_configs} | {f.free_rejected} | {_fmt(f.free_rejection, 100, 1)}% | {pairs} |")
+        lines.append(f"| {name} | shapes alone | {f.free_configs} | {f.free_rejected} | "
+                     f"{_fmt(f.free_rejection, 100, 1)}% | {responsible(f.free_rejection_pairs)} |")
+        if f.exact is not None:
+            lines.append(f"| {name} | shapes + exact tier ({f.exact}) | {f.free_configs} | {f.exact_free_rejected} | "
+                         f"{_fmt(f.exact_free_rejection, 100, 1)}% | {responsible(f.exact_free_rejection_pairs)} |")
     lines += ["", "Jointly: free configurations the pair's shapes reject (other pairs may too); alone: the pair is "
               "the only one rejecting.", ""]
     return lines

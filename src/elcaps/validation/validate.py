@@ -91,6 +91,16 @@ class FitValidation:
         configuration free (the checker's answer is wrong there, not only the pair's).
     accept_disabled : bool
         The switched-off pairs' collisions were accepted (they do not fail the fit).
+    exact : str | None
+        The exact tier the ``exact_*`` fields were measured with (``"hulls"`` / ``"meshes"``), or None.
+    exact_counts : (P, 4) int array | None
+        Per pair (FN, FP, TP, TN) of the checker with the exact tier against coal on the meshes.
+    exact_free_rejected : int
+        Configurations free on the meshes that the checker with the exact tier calls colliding.
+    exact_free_rejection_pairs : list[dict]
+        The pairs responsible with the tier (as ``free_rejection_pairs``).
+    exact_seconds : float
+        Time of ``Checker(..., exact=exact).colliding_pairs`` on the samples.
     """
 
     name: str
@@ -111,6 +121,11 @@ class FitValidation:
     switched_off: SwitchedOffPairs | None = None
     switched_off_called_free: int = 0
     accept_disabled: bool = False
+    exact: str | None = None
+    exact_counts: np.ndarray | None = None
+    exact_free_rejected: int = 0
+    exact_free_rejection_pairs: list[dict[str, Any]] = field(default_factory=list)
+    exact_seconds: float = 0.0
 
     # -- totals ----------------------------------------------------------------------------------
     @property
@@ -155,6 +170,18 @@ class FitValidation:
         return self.free_rejected / self.free_configs if self.free_configs else float("nan")
 
     @property
+    def exact_free_rejection(self) -> float:
+        """Free rejection with the exact tier (NaN without a tier or without free configurations)."""
+        if self.exact is None or not self.free_configs:
+            return float("nan")
+        return self.exact_free_rejected / self.free_configs
+
+    @property
+    def exact_false_negatives(self) -> int:
+        """(configuration, pair) samples colliding on the meshes that the tier calls free (0 without a tier)."""
+        return int(self.exact_counts[:, 0].sum()) if self.exact_counts is not None else 0
+
+    @property
     def missed_switched_off(self) -> int:
         """Configurations where a switched-off pair that is not by design collides on the meshes."""
         return self.switched_off.rest_configs if self.switched_off is not None else 0
@@ -164,7 +191,7 @@ class FitValidation:
         """No false negative, no collision through a switched-off pair (by-design pairs aside, unless
         ``accept_disabled``), every vertex enclosed, no distance above the hull distance."""
         return (self.false_negatives == 0 and self.vertices_outside == 0 and self.distance_violations == 0
-                and (self.accept_disabled or self.missed_switched_off == 0))
+                and self.exact_false_negatives == 0 and (self.accept_disabled or self.missed_switched_off == 0))
 
     def to_dict(self) -> dict[str, Any]:
         fn, fp, tp, tn = (int(v) for v in self.config_counts)
@@ -179,6 +206,13 @@ class FitValidation:
             "free_rejection_pairs": list(self.free_rejection_pairs),
             "free_configurations": self.free_configs,
             "free_rejected": self.free_rejected,
+            "exact": None if self.exact is None else {
+                "mode": self.exact, "free_rejection": self.exact_free_rejection,
+                "free_rejected": self.exact_free_rejected,
+                "free_rejection_pairs": list(self.exact_free_rejection_pairs),
+                "false_negatives": self.exact_false_negatives,
+                "false_positives": int(self.exact_counts[:, 1].sum()) if self.exact_counts is not None else 0,
+                "seconds": self.exact_seconds},
             "false_negatives": self.false_negatives,
             "missed_switched_off": self.missed_switched_off,
             "switched_off_called_free": self.switched_off_called_free,
@@ -442,6 +476,7 @@ def validate_models(
     fit_seconds: Mapping[str, float] | None = None,
     accept_disabled: bool = False,
     switched_off: bool = True,
+    exact: str | None = None,
 ) -> ValidationResult:
     """Validate several models of ``robot`` on the same configurations and the same pairs.
 
@@ -460,6 +495,9 @@ def validate_models(
     fit_seconds : time spent fitting each model, reported in its ``seconds``.
     accept_disabled : collisions through switched-off pairs do not fail a fit (they are still counted).
     switched_off : run coal on the meshes of the pairs not in the active list (default True).
+    exact : None, ``"hulls"`` or ``"meshes"``: also measure every fit with the exact tier
+        (``Checker(robot, body, exact=exact).colliding_pairs``): its free rejection, the pairs
+        responsible and its false negatives (a false negative of the tier fails the fit).
 
     Returns
     -------
@@ -471,6 +509,11 @@ def validate_models(
     if not models:
         raise InvalidValueError("models", "{}", "at least one BodyModel")
     distance_function = distance_function or checker_distances
+    if exact is not None:
+        from ..check.exact.tier import MODES as EXACT_MODES
+
+        if not isinstance(exact, str) or exact not in EXACT_MODES:
+            raise InvalidValueError("exact", exact, "None or one of " + ", ".join(EXACT_MODES))
     fit_seconds = dict(fit_seconds or {})
     names = list(models)
     pairs = [tuple(p) for p in models[names[0]].pairs]
@@ -534,6 +577,16 @@ def validate_models(
         if name in fit_seconds:
             secs = {"fit": fit_seconds[name], **secs}
         n_free, n_rejected, rejecting = free_rejection_pairs(list(pairs), mesh_hit, shape_hit)
+        tier: dict[str, Any] = {}
+        if exact is not None:
+            from ..check.checker import Checker
+
+            t0 = time.perf_counter()
+            exact_hit = (Checker(robot, body, exact=exact).colliding_pairs(Q) if pairs
+                         else np.zeros((samples, 0), dtype=bool))
+            _, n_exact, exact_rows = free_rejection_pairs(list(pairs), mesh_hit, exact_hit)
+            tier = {"exact": exact, "exact_counts": confusion(mesh_hit, exact_hit), "exact_free_rejected": n_exact,
+                    "exact_free_rejection_pairs": exact_rows, "exact_seconds": time.perf_counter() - t0}
         called_free = int(np.count_nonzero(off_rest & ~shape_hit.any(axis=1))) if shape_hit.shape[1] \
             else int(off_rest.sum())
         fits[name] = FitValidation(
@@ -542,7 +595,7 @@ def validate_models(
             max_vertex_excess=excess, hull_gaps=hull_gaps, distance_violations=violations,
             mesh_gaps=mesh_gaps, seconds=secs, free_configs=n_free, free_rejected=n_rejected,
             free_rejection_pairs=rejecting, switched_off=off_result, switched_off_called_free=called_free,
-            accept_disabled=bool(accept_disabled),
+            accept_disabled=bool(accept_disabled), **tier,
         )
     seconds["fits"] = float(sum(sum(f.seconds.values()) for f in fits.values()))
     seconds["total"] = time.perf_counter() - t_start + sum(fit_seconds.values())
@@ -564,6 +617,7 @@ def validate(
     capsule: bool = True,
     progress: bool = False,
     accept_disabled: bool = False,
+    exact: str | None = None,
 ) -> ValidationResult:
     """Validate a model of ``robot`` (fitted with ``shapes="auto"`` if None) against coal on the meshes.
 
@@ -580,6 +634,8 @@ def validate(
     progress : tqdm progress bars on stderr.
     accept_disabled : accept the collisions of switched-off pairs (e.g. the SRDF's choices): they
         are counted but do not fail the validation.
+    exact : None, ``"hulls"`` or ``"meshes"``: also the free rejection with the exact tier
+        (see :func:`validate_models`).
 
     Returns
     -------
@@ -605,7 +661,7 @@ def validate(
         fit_seconds["capsule"] = time.perf_counter() - t0
     return validate_models(robot, models, samples=samples, seed=seed, distance_samples=distance_samples,
                            mesh_distance_samples=mesh_distance_samples, progress=progress,
-                           fit_seconds=fit_seconds, accept_disabled=accept_disabled)
+                           fit_seconds=fit_seconds, accept_disabled=accept_disabled, exact=exact)
 
 
 __all__ = [

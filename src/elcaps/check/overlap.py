@@ -20,10 +20,194 @@ the meshes and on their convex hulls: the flags are a certified filter for the e
 
 from __future__ import annotations
 
+import math
+
 import numba as nb
+import numpy as np
 
 from ..geometry.narrowphase.kernels import general_value_bounded, overlap_fast
+from ..robot.kinematics import joint_placements_one
+from .exact.kernels import geometry_pair_intersect
 from .kernels import CHUNK, _pose, _scratch, round_block, segment_distance, world_shape
+
+
+@nb.njit(cache=True, inline="always")
+def _spheres_apart(seg, a, b, cutoff) -> bool:
+    """Whether the bounding spheres of shapes ``a``, ``b`` (centre: their axis segment's midpoint;
+    radius: half its length plus the outer radius) are at least ``cutoff`` apart: then the shapes are."""
+    dx = seg[0, a] + 0.5 * seg[3, a] - seg[0, b] - 0.5 * seg[3, b]
+    dy = seg[1, a] + 0.5 * seg[4, a] - seg[1, b] - 0.5 * seg[4, b]
+    dz = seg[2, a] + 0.5 * seg[5, a] - seg[2, b] - 0.5 * seg[5, b]
+    rr = 0.5 * (math.sqrt(seg[8, a]) + math.sqrt(seg[8, b])) + seg[6, a] + seg[6, b] + cutoff
+    return dx * dx + dy * dy + dz * dz >= rr * rr
+
+
+@nb.njit(cache=True, inline="always")
+def _support_norm(w, nx, ny, nz) -> float:
+    """Support of a packed shape ``w (16,)`` (centre at 0) in direction ``n`` (not normalised): the
+    segment ``±w[15] z`` plus the ellipsoid of radii ``w[12:15]`` on the axes ``x, y, z`` (columns of
+    the rotation ``w[3:12]``, row-major) — every kind of :mod:`elcaps.geometry.shapes` has this form."""
+    ux = w[3] * nx + w[6] * ny + w[9] * nz
+    uy = w[4] * nx + w[7] * ny + w[10] * nz
+    uz = w[5] * nx + w[8] * ny + w[11] * nz
+    return w[15] * abs(uz) + math.sqrt((w[12] * ux) ** 2 + (w[13] * uy) ** 2 + (w[14] * uz) ** 2)
+
+
+@nb.njit(cache=True, inline="always")
+def _apart_along(wa, wb, nx, ny, nz) -> bool:
+    """Whether a plane normal to ``n`` separates the packed shapes ``wa``, ``wb`` (support functions;
+    a relative margin of 1e-9 keeps rounding on the safe side)."""
+    gap = (wb[0] - wa[0]) * nx + (wb[1] - wa[1]) * ny + (wb[2] - wa[2]) * nz
+    reach = _support_norm(wa, nx, ny, nz) + _support_norm(wb, nx, ny, nz)
+    return gap > 0.0 and reach < gap * (1.0 - 1e-9)
+
+
+@nb.njit(cache=True, inline="always")
+def _clamp01(t: float) -> float:
+    return 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+
+
+@nb.njit(cache=True, inline="always")
+def _plane_apart(seg, a, b, wa, wb) -> bool:
+    """Whether a plane separates shapes ``a``, ``b``: tried normal to the centres' offset, then along
+    the offset of their axis segments' closest points (``seg`` columns; approximate closest points are
+    fine: any normal gives a certified answer)."""
+    if _apart_along(wa, wb, wb[0] - wa[0], wb[1] - wa[1], wb[2] - wa[2]):
+        return True
+    dax, day, daz = seg[3, a], seg[4, a], seg[5, a]
+    dbx, dby, dbz = seg[3, b], seg[4, b], seg[5, b]
+    rx, ry, rz = seg[0, a] - seg[0, b], seg[1, a] - seg[1, b], seg[2, a] - seg[2, b]
+    aa, bb = seg[8, a], seg[8, b]
+    ab = dax * dbx + day * dby + daz * dbz
+    ar = dax * rx + day * ry + daz * rz
+    br = dbx * rx + dby * ry + dbz * rz
+    den = aa * bb - ab * ab
+    t = _clamp01((ab * br - ar * bb) / den) if den > 1e-300 else 0.0
+    u = _clamp01((ab * t + br) / bb) if bb > 0.0 else 0.0
+    t = _clamp01((ab * u - ar) / aa) if aa > 0.0 else 0.0
+    nx = seg[0, b] + u * dbx - seg[0, a] - t * dax
+    ny = seg[1, b] + u * dby - seg[1, a] - t * day
+    nz = seg[2, b] + u * dbz - seg[2, a] - t * daz
+    return _apart_along(wa, wb, nx, ny, nz)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _shape_pair_close(k, a, b, n_round, shape_kind, shape_joint, shape_local, oMi, world, seg, done) -> bool:
+    """Whether shape pair ``k`` (shapes ``a``, ``b``) overlaps (the test of :func:`config_flags`, cutoff 0)."""
+    if _spheres_apart(seg, a, b, 0.0):
+        return False
+    axis = segment_distance(seg, a, b)
+    if axis - seg[6, a] - seg[6, b] >= 0.0:
+        return False  # outer capsules apart
+    if k < n_round or axis - seg[7, a] - seg[7, b] < 0.0:
+        return True  # round shapes (exact), or inner capsules overlap
+    if done[a] == 0.0:
+        world_shape(a, oMi, shape_joint, shape_local, world)
+        done[a] = 1.0
+    if done[b] == 0.0:
+        world_shape(b, oMi, shape_joint, shape_local, world)
+        done[b] = 1.0
+    if _plane_apart(seg, a, b, world[a], world[b]):
+        return False
+    return overlap_fast(shape_kind[a], world[a], shape_kind[b], world[b])
+
+
+@nb.njit(cache=True, parallel=True, error_model="numpy")
+def hulls_in_collision_batch(q, kin, shapes, sp, n_round, hull_kin, gjoint, V, NB, NO, off, center, radius,
+                             gpairs, poff, out, chunk=CHUNK):
+    """``out (N,)``: the shapes' filter and the ``"hulls"`` exact tier in one pass, stopping at the first
+    colliding pair.
+
+    Per configuration: the shapes' poses, then the shape pairs in the order of ``sp`` (the checker's
+    in_collision order); the first time a link pair's shapes overlap, its geometry pairs' hulls are
+    tested (the hull kinematics ``hull_kin`` computed once, on that first need); the configuration
+    collides at the first link pair whose hulls intersect. Equal to ``ExactTier.in_collision(q,
+    flags(q, 0))`` (the flags are a certified filter; only the work differs).
+
+    ``hull_kin``, ``gjoint``, ``V`` … ``poff``: :meth:`ExactTier._kernel_args` (hull kinematics and
+    packed hulls, pair ``p`` owning geometry pairs ``gpairs[poff[p]:poff[p + 1]]``).
+    """
+    n = q.shape[0]
+    shape_joint, shape_kind, shape_local, _, _ = shapes
+    sp_a, sp_b, sp_pair, _ = sp
+    parent, code, idx_q, placement, axis = hull_kin
+    nj = parent.shape[0]
+    npairs = poff.shape[0] - 1
+    for c in nb.prange((n + chunk - 1) // chunk):
+        scratch = _scratch(kin, shapes, n_round, n_round)
+        oMi, world, seg, _, _, done = scratch
+        hMi = np.zeros((nj + 1, 12))
+        hMi[nj, 0] = hMi[nj, 4] = hMi[nj, 8] = 1.0
+        decided = np.zeros(npairs, dtype=np.bool_)
+        for i in range(c * chunk, min(n, (c + 1) * chunk)):
+            _pose(q, i, kin, shapes, oMi, world, seg, True)
+            for s in range(shape_joint.shape[0]):
+                done[s] = 0.0
+            for p in range(npairs):
+                decided[p] = False
+            posed = False
+            hit = False
+            for k in range(sp_a.shape[0]):
+                p = sp_pair[k]
+                if decided[p]:
+                    continue
+                a = sp_a[k]
+                b = sp_b[k]
+                if not _shape_pair_close(k, a, b, n_round, shape_kind, shape_joint, shape_local, oMi, world, seg,
+                                         done):
+                    continue
+                decided[p] = True
+                if not posed:
+                    joint_placements_one(q, i, parent, code, idx_q, placement, axis, hMi)
+                    posed = True
+                for g in range(poff[p], poff[p + 1]):
+                    ga = gpairs[g, 0]
+                    gb = gpairs[g, 1]
+                    if geometry_pair_intersect(V, NB, NO, off, center, radius, ga, gb, hMi[gjoint[ga]],
+                                               hMi[gjoint[gb]]):
+                        hit = True
+                        break
+                if hit:
+                    break
+            out[i] = hit
+
+
+ORDER_SAMPLES = 256  # random configurations that order the pairs of the fused pass (most colliding hulls first)
+ORDER_SEED = 20261213
+
+
+def hulls_order(checker) -> tuple[np.ndarray, ...]:
+    """The checker's in_collision shape pairs (``_sp_collision``) reordered for the fused pass: link pairs
+    whose hulls collide most often on :data:`ORDER_SAMPLES` random configurations first (stable, so
+    the checker's order otherwise). Cached on the checker. The result never depends on the order."""
+    found = checker.__dict__.get("_hulls_order")
+    if found is None:
+        sample = np.ascontiguousarray(checker.robot.random_configurations(ORDER_SAMPLES, seed=ORDER_SEED))
+        often = checker.colliding_pairs(sample).mean(axis=0)
+        sa, sb, spp, static = checker._sp_collision
+        nr = checker._n_round
+        order = np.concatenate([np.argsort(-often[spp[:nr]], kind="stable"),
+                                nr + np.argsort(-often[spp[nr:]], kind="stable")])
+        found = checker.__dict__["_hulls_order"] = (np.ascontiguousarray(sa[order]), np.ascontiguousarray(sb[order]),
+                                                    np.ascontiguousarray(spp[order]),
+                                                    np.ascontiguousarray(static[:, order]))
+    return found
+
+
+def in_collision_hulls(checker, Q: np.ndarray) -> np.ndarray:
+    """``(N,)`` bool: ``checker.in_collision(Q)`` for a checker with ``exact="hulls"``, in one compiled pass
+    (:func:`hulls_in_collision_batch`, pairs in :func:`hulls_order`). ``Q (N, nq)`` float64
+    C-contiguous, already validated."""
+    tier = checker.exact_tier
+    k = tier._kin
+    sp = hulls_order(checker)
+    out = np.empty(Q.shape[0], dtype=np.bool_)
+    chunk = max(1, min(CHUNK, Q.shape[0] // (4 * nb.get_num_threads())))
+    with nb.parallel_chunksize(1):
+        hulls_in_collision_batch(Q, checker._kin, checker._shapes, sp, checker._n_round,
+                                 (k.parent, k.code, k.idx_q, k.placement, k.axis), *tier._kernel_args()[5:], out,
+                                 chunk)
+    return out
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -47,6 +231,8 @@ def config_flags(q, i, kin, shapes, sp, n_round, cutoff, scratch, out):
             continue
         a = sp_a[k]
         b = sp_b[k]
+        if _spheres_apart(seg, a, b, cutoff):
+            continue
         axis = segment_distance(seg, a, b)
         if axis - seg[6, a] - seg[6, b] >= cutoff:
             continue  # outer capsules apart
@@ -60,7 +246,8 @@ def config_flags(q, i, kin, shapes, sp, n_round, cutoff, scratch, out):
             world_shape(b, oMi, shape_joint, shape_local, world)
             done[b] = 1.0
         if cutoff == 0.0:
-            out[i, p] = overlap_fast(shape_kind[a], world[a], shape_kind[b], world[b])
+            out[i, p] = (not _plane_apart(seg, a, b, world[a], world[b])
+                         and overlap_fast(shape_kind[a], world[a], shape_kind[b], world[b]))
         else:
             out[i, p] = general_value_bounded(shape_kind[a], world[a], shape_kind[b], world[b], cutoff) < cutoff
 
@@ -83,4 +270,4 @@ def flags_serial(q, kin, shapes, sp, n_round, cutoff, out):
         config_flags(q, k, kin, shapes, sp, n_round, cutoff, scratch, out)
 
 
-__all__ = ["config_flags", "flags_batch", "flags_serial"]
+__all__ = ["config_flags", "flags_batch", "flags_serial", "hulls_in_collision_batch", "in_collision_hulls"]

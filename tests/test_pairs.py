@@ -138,14 +138,19 @@ def test_default_pairs_with_fixture_srdf(data_dir, fixture_robot, tmp_path):
     assert set(default_pairs(with_srdf)) == pinocchio_link_pairs(with_srdf, srdf) - set(adjacent_pairs(robot))
 
 
-def test_default_pairs_of_paper_humanoid_are_table_one(load_cached):
+def test_default_pairs_of_paper_humanoid_contain_table_one(load_cached):
+    """The paper humanoid gets the structural default pairs (all but adjacent and rigid), a superset of
+    the paper's Table I likely pairs: Table I leaves out pairs whose meshes collide (lower arm against
+    lower leg), so it is what the paper's case study checks, not what a fit gets."""
     from elcaps.paper import humanoid as paper_humanoid
 
-    if not hasattr(paper_humanoid, "table_one_pairs"):
-        pytest.skip("table_one_pairs not written yet")
     robot = load_cached("paper-humanoid")
-    expected = {frozenset(p) for p in paper_humanoid.table_one_pairs(likely_only=True)}
-    assert {frozenset(p) for p in default_pairs(robot)} == expected
+    table = {frozenset(p) for p in paper_humanoid.table_one_pairs(likely_only=True)}
+    default = {frozenset(p) for p in default_pairs(robot)}
+    assert table < default
+    assert default == {frozenset(p) for p in all_pairs(robot)} - {frozenset(p) for p in adjacent_pairs(robot)} \
+        - {frozenset(p) for p in rigid_pairs(robot)}
+    assert frozenset(("left_lower_arm", "left_lower_leg")) in default - table
 
 
 # -- the generated matrix -----------------------------------------------------------------------

@@ -187,11 +187,12 @@ def test_arm_pairs():
 
 
 def test_shipped_pairs_file_is_table_one(humanoid):
-    """robots/paper_humanoid/pairs.json (read by robot.structure.default_pairs) is the paper's Table I."""
+    """robots/paper_humanoid/pairs.json is the paper's Table I (the pairs the paper's case study checks;
+    a fit gets the structural default pairs, a superset: see test_pairs)."""
     from elcaps.robot.files import shipped_pairs
     from elcaps.robot.structure import default_pairs
 
     assert shipped_pairs("paper-humanoid") == table_one_pairs(True)
     assert shipped_pairs("panda") is None
     robot = humanoid
-    assert set(default_pairs(robot)) == {tuple(sorted(p, key=robot.links.index)) for p in table_one_pairs(True)}
+    assert set(default_pairs(robot)) > {tuple(sorted(p, key=robot.links.index)) for p in table_one_pairs(True)}

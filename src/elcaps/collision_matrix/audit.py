@@ -9,7 +9,15 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..errors import InvalidValueError
-from ..robot.structure import Pair, direct_adjacent_pairs, link_index, ordered_pair, sort_pairs
+from ..robot.structure import (
+    Pair,
+    direct_adjacent_pairs,
+    in_contact_by_design,
+    link_index,
+    ordered_pair,
+    reference_contacts,
+    sort_pairs,
+)
 from .sampling import check_sampling_args, link_pair, mesh_collisions, upper_bound
 
 if TYPE_CHECKING:
@@ -35,6 +43,9 @@ class PairAudit:
         Samples in which the pair's meshes collide.
     adjacent : list[(a, b)]
         The audited pairs that are direct parent–child pairs (MoveIt's rule keeps them off).
+    posture : list[(a, b)]
+        The audited pairs whose meshes collide at the robot's own reference posture (SRDF group
+        states, :func:`elcaps.robot.structure.reference_contacts`): in contact by design.
     """
 
     robot: str
@@ -44,24 +55,30 @@ class PairAudit:
     reasons: dict[Pair, str]
     collisions: dict[Pair, int]
     adjacent: list[Pair] = field(default_factory=list)
+    posture: list[Pair] = field(default_factory=list)
+
+    def _by_design(self, pair: Pair) -> bool:
+        return pair in set(self.posture) or in_contact_by_design(self.collisions[pair], self.samples)
 
     def rate(self, pair: Pair) -> float:
         return self.collisions[pair] / self.samples if self.samples else 0.0
 
     @property
     def unsafe(self) -> list[Pair]:
-        """Switched-off pairs that collide in some but not all samples, direct adjacency aside.
+        """Switched-off pairs that collide in some samples, direct adjacency and contact by design aside.
 
-        A collision of such a pair is one that a checker using the list misses.
+        Contact by design: colliding at the robot's reference posture, or in at least 99.9 % of the
+        samples (:data:`elcaps.robot.structure.BY_DESIGN_FRACTION`). A collision of an unsafe pair is
+        one that a checker using the list misses.
         """
         adj = set(self.adjacent)
-        return [p for p, k in self.collisions.items() if 0 < k < self.samples and p not in adj]
+        return [p for p, k in self.collisions.items() if k > 0 and p not in adj and not self._by_design(p)]
 
     @property
     def in_contact(self) -> list[Pair]:
-        """Switched-off pairs (direct adjacency aside) colliding in every sample: touching by design."""
+        """Switched-off pairs (direct adjacency aside) in contact by design (reference posture, or ≥ 99.9 %)."""
         adj = set(self.adjacent)
-        return [p for p, k in self.collisions.items() if self.samples and k == self.samples and p not in adj]
+        return [p for p, k in self.collisions.items() if k > 0 and p not in adj and self._by_design(p)]
 
     @property
     def adjacent_colliding(self) -> list[Pair]:
@@ -104,7 +121,8 @@ class PairAudit:
         else:
             out.append(f"no switched-off pair collides on the meshes (95 % upper bound of each rate "
                        f"{100 * upper_bound(0, n):.3f} %) apart from those below")
-        out.append(f"in contact in every sample (touching by design): {len(self.in_contact)}")
+        out.append(f"in contact by design (at the robot's reference posture, or in ≥ 99.9 % of samples): "
+                   f"{len(self.in_contact)}")
         adj = self.adjacent_colliding
         out.append(f"direct parent–child pairs (off by MoveIt's rule): {len(self.adjacent)}, of which "
                    f"{len(adj)} collide in some samples"
@@ -146,6 +164,8 @@ def audit_pairs(robot: Robot, disabled: Mapping[Any, str] | Iterable[Sequence[st
                            progress=progress, desc=f"{robot.name} audit (meshes)") if pairs else np.zeros((0, 0))
     counts = {p: int(c) for p, c in zip(pairs, hits.sum(axis=0), strict=True)} if pairs else {}
     direct = set(direct_adjacent_pairs(robot))
+    posture = reference_contacts(robot, [p for p in pairs if p not in direct])
     result = PairAudit(robot=robot.name, source=source, samples=int(samples), seed=int(seed), reasons=reasons,
-                       collisions=counts, adjacent=[p for p in pairs if p in direct])
+                       collisions=counts, adjacent=[p for p in pairs if p in direct],
+                       posture=[p for p in pairs if p in posture])
     return result

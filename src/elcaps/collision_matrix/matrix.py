@@ -11,12 +11,14 @@ import numpy as np
 
 from ..errors import InvalidValueError
 from ..robot.structure import (
+    BY_DESIGN_FRACTION,
     Pair,
     adjacent_pairs,
     all_pairs,
     default_configuration,
     direct_adjacent_pairs,
     ordered_pair,
+    reference_contacts,
     rigid_pairs,
     srdf_disabled_pairs,
 )
@@ -35,6 +37,9 @@ if TYPE_CHECKING:
 
 #: Reasons, in the order they are decided (an earlier reason wins).
 REASONS = ("User", "Adjacent", "Default", "Rigid", "Always", "Never")
+#: elcaps' threshold for ``Always``: a pair colliding in at least 99.9 % of the samples is in contact by
+#: design ("nearly every sample"; MoveIt's is 95 %, ``moveit_default``).
+ALWAYS_FRACTION = BY_DESIGN_FRACTION
 
 #: Warning carried by every output of the shapes oracle.
 SHAPES_WARNING = ("oracle 'shapes': the fitted shapes are larger than the meshes, so they can disable a pair "
@@ -80,7 +85,7 @@ class PairMatrix:
     samples: int = 0
     seed: int = 0
     oracle: str = "meshes"
-    always_fraction: float = 1.0
+    always_fraction: float = 0.999
     drop_never: bool = False
     moveit_default: bool = False
     kept: dict[Pair, str] = field(default_factory=dict)
@@ -184,11 +189,13 @@ def generate_pairs(
     1. ``User``: the pairs in ``user_disabled``;
     2. ``Adjacent``: a direct parent–child pair (MoveIt's rule; still sampled, its rate is
        reported); a pair adjacent only through links without geometry only when ``k = 0``;
-    3. ``Default``: colliding at the default configuration *and* in at least ``always_fraction``
-       of the samples (default: every sample) — the meshes touch by design;
+    3. ``Default``: colliding at one of the robot's own reference postures (the SRDF's group
+       states, :func:`elcaps.robot.structure.reference_contacts`: the robot is designed to hold
+       them, so the meshes overlap there by construction), or at the default configuration *and*
+       in at least ``always_fraction`` of the samples (default 99.9 %) — the meshes touch by design;
     4. ``Rigid``: same joint (:func:`rigid_pairs`), not colliding at the default configuration
        and ``k = 0`` (constant relative pose; with ``samples = 0`` the default pose decides);
-    5. ``Always``: ``k ≥ always_fraction · n`` (default: every sample);
+    5. ``Always``: ``k ≥ always_fraction · n`` (default :data:`ALWAYS_FRACTION`, 99.9 %);
     6. ``Never``: ``k = 0`` — reported in ``never`` and kept active unless ``drop_never``.
 
     Any other pair stays active; the ones a MoveIt rule would have switched off are listed in
@@ -205,7 +212,7 @@ def generate_pairs(
     oracle : ``"meshes"`` (default: coal on the collision meshes, as MoveIt) or ``"shapes"``
         (the fitted shapes: quicker, but it can disable pairs whose meshes collide; the matrix
         then carries :data:`SHAPES_WARNING`).
-    always_fraction : threshold for ``Always`` / ``Default``, in (0, 1] (default 1.0; 0.95 with
+    always_fraction : threshold for ``Always`` / ``Default``, in (0, 1] (default 0.999; 0.95 with
         ``moveit_default``).
     drop_never : disable ``Never`` pairs too.
     progress : a tqdm progress bar on stderr.
@@ -219,7 +226,7 @@ def generate_pairs(
     PairMatrix
     """
     if always_fraction is None:
-        always_fraction = 0.95 if moveit_default else 1.0
+        always_fraction = 0.95 if moveit_default else ALWAYS_FRACTION
     check_sampling_args(samples, seed, oracle, always_fraction)
     check_body(robot, body)
     q_default = _default_q(robot, default_q)
@@ -292,12 +299,15 @@ def _safe_rules(robot: Robot, cands: list[Pair], at_default: Mapping[Pair, bool]
     direct = set(direct_adjacent_pairs(robot))
     through_gap = set(adjacent_pairs(robot)) - direct
     rigid = set(rigid_pairs(robot))
+    posture = reference_contacts(robot, [p for p in cands if p not in direct])
     kept: dict[Pair, str] = {}
     for p in cands:
         k = count.get(p, 0)
         always = n > 0 and k >= always_fraction * n
         if p in direct:
             reason[p] = "Adjacent"
+        elif p in posture:  # the meshes overlap at a posture the robot holds (SRDF group state): by design
+            reason[p] = "Default"
         elif always:
             reason[p] = "Default" if at_default[p] else "Always"
         elif p in through_gap or p in rigid:

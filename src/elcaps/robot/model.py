@@ -437,10 +437,14 @@ def _load_srdf(robot: Robot, srdf_path: Path) -> None:
     from .srdf import SRDFNameWarning
     from .structure import srdf_checks
 
-    srdf_checks(robot, srdf_path, stacklevel=4)  # MalformedSRDFError for a broken or foreign file
-    try:
+    rejected: Exception | None = None
+    try:  # first: the unsafe-pair check looks at the reference postures (structure.reference_contacts)
         pin.loadReferenceConfigurations(robot.model, str(srdf_path), False)
     except (RuntimeError, ValueError) as exc:
+        rejected = exc
+    srdf_checks(robot, srdf_path, stacklevel=4)  # MalformedSRDFError for a broken or foreign file
+    if rejected is not None:
+        exc = rejected
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         warnings.warn(f"{srdf_path}: Pinocchio rejected its group states ({reason}); no reference "
                       f"configurations loaded, its disabled pairs are still used", SRDFNameWarning, stacklevel=4)

@@ -171,18 +171,28 @@ def known_unsafe_pairs(srdf_path: str | Path) -> dict[Pair, float]:
     return {(a, b): float(r) for a, b, r in entry["unsafe"]}
 
 
-def warn_if_unsafe(srdf_path: str | Path, stacklevel: int = 3, kept_active: bool = True) -> dict[Pair, float]:
+def warn_if_unsafe(srdf_path: str | Path, stacklevel: int = 3, kept_active: bool = True,
+                   in_contact: set[frozenset[str]] | None = None) -> dict[Pair, float]:
     """Warn (:class:`UnsafeSRDFWarning`) when an SRDF is known to switch off colliding pairs; return them.
 
     ``kept_active``: the message says elcaps keeps those pairs active (the default policy of
     :func:`default_pairs`); False: it says their collisions are missed (the SRDF was accepted).
+    ``in_contact``: pairs (as frozensets) in contact at the robot's own reference posture
+    (``elcaps.robot.structure.reference_contacts``): they stay off as the SRDF says, and are
+    named apart. Returns the pairs that collide and are not in contact by design.
     """
-    bad = known_unsafe_pairs(srdf_path)
+    known = known_unsafe_pairs(srdf_path)
+    posture = {p: r for p, r in known.items() if frozenset(p) in (in_contact or set())}
+    bad = {p: r for p, r in known.items() if p not in posture}
     if bad:
         entry = KNOWN_UNSAFE_SRDF[file_digest(srdf_path)]
         names = ", ".join(f"{a}–{b} ({100 * r:.1f} %)" for (a, b), r in bad.items())
+        also = ""
+        if posture:
+            also = (f" ({len(posture)} more collide at the robot's reference posture, contact by design, and stay "
+                    f"off: {', '.join(f'{a}–{b}' for a, b in posture)})")
         head = (f"{srdf_path} switches off {len(bad)} link pairs whose meshes collide (audit of {entry['samples']} "
-                f"configurations, seed {entry['seed']}): {names}; ")
+                f"configurations, seed {entry['seed']}): {names}{also}; ")
         if kept_active:
             tail = ("elcaps keeps them active (default_pairs, fit, check --srdf, validate); pass accept_srdf=True "
                     "/ --accept-srdf to switch them off as the SRDF says and miss their collisions.")

@@ -16,7 +16,6 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..errors import InvalidValueError, MalformedSRDFError, UnknownLinkError
-from .files import shipped_pairs
 from .srdf import (
     Pair,
     SRDFNameWarning,
@@ -132,7 +131,50 @@ def srdf_checks(robot: Robot, srdf_path: str | Path | None = None, stacklevel: i
         return known_unsafe_pairs(path)
     check_srdf(robot, path, stacklevel=stacklevel + 1)
     done.add(key)
-    return warn_if_unsafe(path, stacklevel=stacklevel + 1, kept_active=not getattr(robot, "accept_srdf", False))
+    bad = known_unsafe_pairs(path)
+    idx = link_index(robot)
+    posture = reference_contacts(robot, [ordered_pair(robot, a, b) for a, b in bad if a in idx and b in idx and a != b])
+    return warn_if_unsafe(path, stacklevel=stacklevel + 1, kept_active=not getattr(robot, "accept_srdf", False),
+                          in_contact={frozenset(p) for p in posture})
+
+
+#: A switched-off pair colliding on the meshes in at least this fraction of random samples is in contact
+#: by design (it touches around a joint in "nearly every" configuration: anymal's ``base``–``RH_THIGH``
+#: in 4,999 of 5,000, 99.98 %); below it, a collision of the pair is one a checker without the pair misses.
+BY_DESIGN_FRACTION = 0.999
+
+
+def in_contact_by_design(collisions: int, samples: int) -> bool:
+    """Whether a pair colliding in ``collisions`` of ``samples`` random samples touches by design."""
+    return samples > 0 and collisions >= BY_DESIGN_FRACTION * samples
+
+
+_REFERENCE_CONTACTS: weakref.WeakKeyDictionary[Any, dict[Pair, bool]] = weakref.WeakKeyDictionary()
+
+
+def reference_contacts(robot: Robot, pairs: Iterable[Pair]) -> set[Pair]:
+    """The ``pairs`` whose meshes collide at one of the robot's own reference postures.
+
+    The reference postures are the SRDF's group states (``robot.reference_configurations()``: Talos's
+    ``half_sitting``, Panda's ``default``), configurations the real robot is designed to hold. A pair
+    whose meshes overlap there is in contact by design (the meshes overlap around a joint, as
+    Talos's ``torso_2_link``–``base_link`` at the waist), not a collision a planner must avoid:
+    elcaps switches such a pair off (MoveIt's reason ``Default``) and every audit and validation
+    reports it as "in contact by design". Coal on the meshes through Pinocchio, cached per robot
+    and pair. A robot without reference postures has none.
+    """
+    pairs = [tuple(p) for p in pairs]
+    refs = robot.reference_configurations()
+    if not pairs or not refs:
+        return set()
+    cache = _REFERENCE_CONTACTS.setdefault(robot, {})
+    todo = [p for p in pairs if p not in cache]
+    if todo:
+        from .mesh_oracle import MeshOracle
+
+        hit = MeshOracle(robot, todo).collisions(np.stack(list(refs.values()))).any(axis=0)
+        cache.update({p: bool(h) for p, h in zip(todo, hit, strict=True)})
+    return {p for p in pairs if cache[p]}
 
 
 def srdf_unsafe_pairs(robot: Robot, srdf_path: str | Path | None = None) -> list[Pair]:
@@ -148,26 +190,18 @@ def srdf_unsafe_pairs(robot: Robot, srdf_path: str | Path | None = None) -> list
     return sort_pairs(robot, found)
 
 
-def _table_one(robot: Robot) -> list[Pair] | None:
-    """The pair list a shipped robot's folder states (``pairs.json``: the paper humanoid's Table I), if any."""
-    pairs = shipped_pairs(robot.name)
-    if pairs is None:
-        return None
-    idx = link_index(robot)
-    if all(a in idx and b in idx for a, b in pairs):
-        return sort_pairs(robot, {ordered_pair(robot, a, b) for a, b in pairs})
-    return pairs
-
-
 def default_pairs(robot: Robot, accept_srdf: bool | None = None) -> list[Pair]:
     """The active pairs a model gets when it is fitted (cheap: no sampling).
 
-    - the paper's humanoid: the paper's Table I likely pairs (``robots/paper_humanoid/pairs.json``);
-    - every robot: all pairs minus the ``Adjacent`` and the rigid (same-joint) ones;
+    - every robot: all pairs minus the ``Adjacent`` and the rigid (same-joint) ones (the paper's
+      humanoid too: its Table I likely pairs, ``robots/paper_humanoid/pairs.json``, are what the
+      paper's case study checks, ``elcaps.paper``; they leave out pairs whose meshes collide);
     - a robot with an SRDF: minus its ``<disable_collisions>`` too, **except** the pairs that the
       shipped audit table (:data:`KNOWN_UNSAFE_SRDF`) saw collide on the meshes: those stay active
       (whichever rule would switch them off; an :class:`UnsafeSRDFWarning` says so once), unless
-      ``accept_srdf``. An SRDF that leaves adjacent pairs on (kinova's: ``link_base``–``link_1``,
+      ``accept_srdf`` — and unless they are in contact at the robot's own reference posture
+      (:func:`reference_contacts`: Talos's ``torso_2_link``–``base_link`` at ``half_sitting``), which
+      stay off as the SRDF says. An SRDF that leaves adjacent pairs on (kinova's: ``link_base``–``link_1``,
       whose meshes touch in every configuration) still gets them off.
 
     Parameters
@@ -181,16 +215,14 @@ def default_pairs(robot: Robot, accept_srdf: bool | None = None) -> list[Pair]:
     -------
     list[(a, b)] in ``robot.links`` order.
     """
-    table = _table_one(robot)
-    if table is not None:
-        return table
     if accept_srdf is None:
         accept_srdf = bool(getattr(robot, "accept_srdf", False))
     off = set(rigid_pairs(robot)) | set(adjacent_pairs(robot))
     if robot.srdf_path is not None:
         off |= set(srdf_disabled_pairs(robot))
         if not accept_srdf:
-            off -= set(srdf_unsafe_pairs(robot))
+            unsafe = srdf_unsafe_pairs(robot)
+            off -= set(unsafe) - reference_contacts(robot, unsafe)
     return [p for p in all_pairs(robot) if p not in off]
 
 

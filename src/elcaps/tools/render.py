@@ -85,7 +85,7 @@ def render(robot: Robot, body: BodyModel, q: np.ndarray, path: str | os.PathLike
     red: set[str] = set()
     closest = None
     if highlight and body.pairs:
-        from .checker import Checker
+        from ..check.checker import Checker
 
         checker = Checker(robot, body)
         dist, wa, wb, _ = checker.witnesses(q)

@@ -14,7 +14,9 @@ Two kinds of missed collision are counted. (a) False negatives: an active pair w
 collide and whose shapes do not. (b) Collisions through switched-off pairs: every pair NOT in the
 model's active list is run through coal on the meshes too; those that collide are split into
 pairs "by design" (direct parent–child pairs, MoveIt's Adjacent rule; rigid pairs with a
-constant relative pose; pairs colliding in every sample: reported, never a failure, as
+constant relative pose; pairs colliding at the robot's own reference posture, an SRDF group
+state such as Talos's ``half_sitting``; pairs colliding in at least 99.9 % of the samples:
+reported, never a failure, as
 ``elcaps.collision_matrix.PairAudit``) and the rest (collisions the checker cannot see). The report leads
 with the free rejection: among the configurations free on the meshes (active pairs), the
 fraction the shapes call colliding, and the pairs responsible.
@@ -400,17 +402,25 @@ def switched_off_collisions(robot: Robot, active: list[tuple[str, str]], Q: np.n
     (SwitchedOffPairs, (N,) bool)
         The counts, and per configuration whether a non-by-design switched-off pair collides.
     """
-    from ..robot.structure import all_pairs, direct_adjacent_pairs, rigid_pairs
+    from ..robot.structure import (
+        all_pairs,
+        direct_adjacent_pairs,
+        in_contact_by_design,
+        reference_contacts,
+        rigid_pairs,
+    )
 
     on = {frozenset(p) for p in active}
     off = [p for p in all_pairs(robot) if frozenset(p) not in on]
     design = {frozenset(p) for p in direct_adjacent_pairs(robot)} | {frozenset(p) for p in rigid_pairs(robot)}
+    design |= {frozenset(p) for p in reference_contacts(robot, off)}  # in contact at the robot's own posture
     if off and len(Q):
         with progress_bar(len(Q), "coal meshes: switched-off pairs", progress) as bar:
             hit = MeshOracle(robot, off).collisions(Q, bar.update)
     else:
         hit = np.zeros((len(Q), len(off)), dtype=bool)
-    every = hit.all(axis=0) if len(Q) else np.zeros(len(off), dtype=bool)
+    counts = hit.sum(axis=0)
+    every = np.array([in_contact_by_design(int(k), len(Q)) for k in counts], dtype=bool)  # ≥ 99.9 % of samples
     by_design = np.array([frozenset(p) in design for p in off], dtype=bool) | every
     rest = hit[:, ~by_design].any(axis=1) if (~by_design).any() else np.zeros(len(Q), dtype=bool)
     design_any = hit[:, by_design].any(axis=1) if by_design.any() else np.zeros(len(Q), dtype=bool)

@@ -124,9 +124,10 @@ def test_coal_default_tolerance_calls_nearly_touching_hulls_colliding(tiers):
     """The case that first showed coal's tolerance (talos, seed 11, configuration 6,
     torso_2_link-base_link): coal's default request says "collide", a tight one and the tier say
     apart by ~1.8e-7 m, and a plane from the vertices certifies the separation."""
-    tier = tiers("talos", "hulls")
-    q = tier.robot.random_configurations(7, seed=11)[6:7]
-    p = tier.pairs.index(("torso_2_link", "base_link"))
+    robot = tiers("talos", "hulls").robot
+    tier = ExactTier(robot, [("torso_2_link", "base_link")], mode="hulls")  # (off in the default pairs now)
+    q = robot.random_configurations(7, seed=11)[6:7]
+    p = 0
     tight, _, default = coal_hull_reference(tier, q)
     assert default[0, p] and not tight[0, p]
     d = tier.distances(q, np.ones((1, tier.n_pairs), dtype=bool))[0, p]

@@ -43,6 +43,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "the meshes, with the speed-ups and the issue-15 targets")
     p.add_argument("--coal-samples", type=positive_int, default=1000,
                    help="with --exact: configurations coal runs on, of each kind (default: 1000)")
+    p.add_argument("--free-samples", type=positive_int, default=2000,
+                   help="with --exact: configurations free on the meshes for the 'free' rows (default: 2000)")
     p.add_argument("--no-shapes", action="store_true", help="skip the rows on the second model")
     add_json_argument(p)
     p.set_defaults(func=run)
@@ -90,17 +92,18 @@ def _run_exact(args: argparse.Namespace, robot, body, log) -> int:
     from ..tools.bench import run_exact_benchmark
 
     result = run_exact_benchmark(robot, body, args.exact, samples=args.samples, coal_samples=args.coal_samples,
-                                 seed=args.seed, log=log)
+                                 seed=args.seed, free_samples=args.free_samples, log=log)
     if args.json:
         print_json(result)
         return 0
     print(f"{result['robot']}: {result['pairs']} active pairs, exact tier {result['mode']!r}; "
-          f"{result['samples']} random configurations, {result['free_samples']} of them free on the meshes; "
+          f"{result['samples']} random configurations; {result['free_samples']} free on the meshes (of "
+          f"{result['free_drawn']} drawn); "
           f"coal on the first {result['coal_samples']} of each; {result['threads']} threads")
     print(format_table([{"name": r["name"], "us_per_config": r["us_per_config"], "configs": r["configs"],
                          "coal / row": r["speedup"]} for r in result["rows"]]))
     for kind, t in result["targets"].items():
-        print(f"target [{kind}]: coal / elcaps = {t['speedup']:.1f}x, target >= {t['target']:g}x: "
+        print(f"target [{kind}]: coal / elcaps = {t['speedup']:.1f}x ({t['row']}), target >= {t['target']:g}x: "
               f"{'met' if t['met'] else 'NOT met'}")
     print("checks: " + ", ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}"
                                  for k, v in result["checks"].items()))

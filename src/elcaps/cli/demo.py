@@ -21,6 +21,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=seed, default=0, help="seed of the random configurations, an integer >= 0")
     p.add_argument("--out", default="elcaps-demo", metavar="DIR",
                    help="folder for the fitted model and the picture (default: ./elcaps-demo)")
+    p.add_argument("--exact", choices=("hulls", "meshes"), default="hulls",
+                   help="exact tier for the pairs the shapes cannot clear: each geometry's convex hull (default) "
+                        "or coal on the meshes")
     p.add_argument("--no-picture", action="store_true", help="skip the picture")
     add_json_argument(p)
     p.set_defaults(func=run)
@@ -44,6 +47,7 @@ def run(args: argparse.Namespace) -> int:
     from ..fitting import fit
     from ..robot.model import load_robot
     from ..validation.validate import validate_models
+    from .validate import free_rejection_lines
 
     out_dir = check_output_dir(args.out, "--out")  # before the fit, not at the first write
     out: dict[str, Any] = {}
@@ -69,36 +73,43 @@ def run(args: argparse.Namespace) -> int:
                capsule_fit_seconds=capsule_fit_s)
 
     checker = Checker(robot, body)
+    exact = Checker(robot, body, exact=args.exact)
     Q = robot.random_configurations(args.samples, seed=args.seed)
     # compile / load the cached kernels before timing: small batches run on the calling thread,
     # large ones through the parallel kernels, so warm up both
     for warm in (Q[:2], Q[:256]):
         checker.distances(warm)
         checker.in_collision(warm)
+        exact.in_collision(warm)
     t0 = time.perf_counter()
     D = checker.distances(Q)
     dist_s = time.perf_counter() - t0
     t0 = time.perf_counter()
     hits = np.asarray(checker.in_collision(Q), dtype=bool)
     coll_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    exact_hits = np.asarray(exact.in_collision(Q), dtype=bool)
+    exact_s = time.perf_counter() - t0
     name, q_post = _posture(robot)
     post_min = float(checker.min_distance(q_post))
     closest = body.pairs[int(np.argmin(checker.distances(q_post)))]
     _say(args, f"[3/5] checked {args.samples} random configurations: distances "
-               f"{dist_s / args.samples * 1e6:.2f} µs/config, in_collision {coll_s / args.samples * 1e6:.2f} µs/config;"
-               f" {hits.mean():.1%} in self-collision by the shapes")
+               f"{dist_s / args.samples * 1e6:.2f} µs/config, in_collision {coll_s / args.samples * 1e6:.2f} µs/config "
+               f"(shapes alone), {exact_s / args.samples * 1e6:.2f} µs/config with the exact tier ({args.exact})")
     _say(args, f"      {name}: {'IN COLLISION' if post_min < 0 else 'collision-free'}, closest pair "
                f"{closest[0]} – {closest[1]} at {post_min * 1000:.1f} mm")
     out.update(check={"configurations": args.samples, "us_per_config_distances": dist_s / args.samples * 1e6,
                       "us_per_config_in_collision": coll_s / args.samples * 1e6,
-                      "collision_fraction": float(hits.mean()), "min_distance_median": float(np.median(D.min(1)))},
+                      "us_per_config_in_collision_exact": exact_s / args.samples * 1e6, "exact": args.exact,
+                      "collision_fraction": float(hits.mean()), "collision_fraction_exact": float(exact_hits.mean()),
+                      "min_distance_median": float(np.median(D.min(1)))},
                posture={"name": name, "min_distance": post_min, "closest_pair": list(closest),
                         "in_collision": post_min < 0})
 
     _say(args, f"[4/5] validating against coal on the meshes ({args.validate_samples} configurations)…")
     result = validate_models(robot, {"auto": body, "capsule": capsules}, samples=args.validate_samples,
                              seed=args.seed + 1, distance_samples=min(50, args.validate_samples),
-                             progress=not args.json and sys.stderr.isatty())
+                             progress=not args.json and sys.stderr.isatty(), exact=args.exact)
     rows = []
     for fit_name, v in result.fits.items():
         rows.append({"fit": fit_name, "false negatives": v.false_negatives, "false positives": v.false_positives,
@@ -106,8 +117,13 @@ def run(args: argparse.Namespace) -> int:
                      "gap median [mm]": v.gap_median * 1000, "gap p95 [mm]": v.gap_p95 * 1000})
     fn, fp, tp, tn = result.fits["auto"].config_counts
     _say(args, f"      coal on the meshes: {(fn + tp) / (fn + fp + tp + tn):.1%} of these configurations in "
-               f"self-collision; per (configuration, pair) sample:")
+               f"self-collision. Free rejection (configurations free on the meshes called colliding):")
+    for line in free_rejection_lines(result):
+        _say(args, "      " + line)
+    _say(args, "      per (configuration, pair) sample, shapes alone:")
     _say(args, format_table(rows))
+    out["free_rejection"] = {k: {"shapes": f.free_rejection, "exact": f.exact_free_rejection,
+                                 "free_configurations": f.free_configs} for k, f in result.fits.items()}
     out["validation"] = {k: {kk: vv for kk, vv in f.to_dict().items() if kk != "pairs"}
                          for k, f in result.fits.items()}
     out["validation_passed"] = result.passed

@@ -556,6 +556,47 @@ def collide_batch(Q, parent, code, idx_q, placement, axis, gjoint, V, NB, NO, of
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
+def geometry_hits_batch(Q, parent, code, idx_q, placement, axis, gjoint, V, NB, NO, off, center, radius,
+                        gpairs, poff, flagged, margin, out):
+    """``out (N, GP)`` bool: whether the hulls of each geometry pair of the flagged link pairs are closer
+    than ``margin`` metres (intersecting, or GJK distance < margin; the others left as they are, the
+    caller zeroes ``out``). Same arguments as :func:`collide_batch`. The ``"meshes"`` tier's filter:
+    hulls contain their meshes, so only these pairs go to coal; the margin covers coal's own
+    tolerance (it calls meshes colliding that are apart by ~1e-6 m)."""
+    n = Q.shape[0]
+    npairs = flagged.shape[1]
+    nj = parent.shape[0]
+    nchunks = (n + CHUNK - 1) // CHUNK
+    for c in nb.prange(nchunks):
+        oMi = np.zeros((nj + 1, 12))
+        oMi[nj, 0] = oMi[nj, 4] = oMi[nj, 8] = 1.0
+        wa = np.empty(3)
+        wb = np.empty(3)
+        for k in range(c * CHUNK, min(n, (c + 1) * CHUNK)):
+            if not _any_row(flagged, k):
+                continue
+            joint_placements_one(Q, k, parent, code, idx_q, placement, axis, oMi)
+            for p in range(npairs):
+                if not flagged[k, p]:
+                    continue
+                for g in range(poff[p], poff[p + 1]):
+                    a = gpairs[g, 0]
+                    b = gpairs[g, 1]
+                    Ma, Mb = oMi[gjoint[a]], oMi[gjoint[b]]
+                    cax, cay, caz = _center(center[a], Ma)
+                    cbx, cby, cbz = _center(center[b], Mb)
+                    dx, dy, dz = cbx - cax, cby - cay, cbz - caz
+                    rr = radius[a] + radius[b] + margin
+                    if dx * dx + dy * dy + dz * dz > rr * rr:
+                        continue
+                    if hull_intersect(V, NB, NO, off[a], off[a + 1], Ma, off[b], off[b + 1], Mb, dx, dy, dz):
+                        out[k, g] = True
+                    else:
+                        d = geometry_pair_distance(V, NB, NO, off, center, radius, a, b, Ma, Mb, wa, wb)
+                        out[k, g] = d < margin
+
+
+@nb.njit(cache=True, parallel=True, error_model="numpy")
 def distance_batch(Q, parent, code, idx_q, placement, axis, gjoint, V, NB, NO, off, center, radius,
                    gpairs, poff, flagged, out):
     """Signed distance of the flagged link pairs (min over their geometry pairs), (N, P) into ``out``.

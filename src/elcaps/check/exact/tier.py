@@ -13,9 +13,13 @@ Modes
     intersect; its distance is the smallest signed distance of its geometry pairs (GJK distance, or
     minus EPA's penetration depth).
 ``"meshes"``
-    coal on the robot's own collision geometry through Pinocchio: per configuration with something
-    flagged, ``pin.updateGeometryPlacements`` once, then ``pin.computeCollision`` (or
-    ``pin.computeDistance``) for the geometry pairs of the flagged link pairs only, in Python.
+    coal on the robot's own collision geometry through Pinocchio. Collisions: the geometry pairs of
+    the flagged link pairs are first tested on their hulls (compiled, as ``"hulls"``; a hull contains
+    its mesh, so hulls apart means meshes apart; hulls closer than :data:`MESH_MARGIN` still go to
+    coal, whose verdict calls meshes ~1e-6 m apart colliding); per configuration with a hull hit,
+    ``pin.updateGeometryPlacements`` once, then ``pin.computeCollision`` for the geometry pairs whose
+    hulls intersect only, in Python. Distances: ``pin.computeDistance`` for the geometry pairs of the
+    flagged link pairs.
     Verdicts are exactly those of ``pin.computeCollisions`` on the same pairs. For two BVH meshes
     that intersect, coal's ``computeDistance`` reports a distance of 0 (or, rarely, a small
     positive value from a pair of triangles near the contact), never a penetration depth: a
@@ -36,6 +40,7 @@ from . import kernels
 from .hulls import Hulls, build_hulls
 
 MODES = ("hulls", "meshes")
+MESH_MARGIN = 1e-5  # m: "meshes" sends a geometry pair to coal when its hulls are closer than this
 
 
 class ExactTier:
@@ -75,9 +80,8 @@ class ExactTier:
         self.geometry_pairs = np.array(geometry_pairs, dtype=np.int64).reshape(-1, 2)
         self.pair_offsets = np.array(offsets, dtype=np.int64)
         self.hulls: Hulls | None = None
-        if mode == "hulls":
-            self._setup_hulls()
-        else:
+        self._setup_hulls()  # "meshes" too: the hulls contain the meshes, a filter before coal
+        if mode == "meshes":
             self._setup_meshes()
 
     # -- set-up ----------------------------------------------------------------------------------
@@ -103,6 +107,7 @@ class ExactTier:
         if len(model.collisionPairs) != len(self.geometry_pairs):  # pragma: no cover - Pinocchio dedups
             raise RuntimeError("Pinocchio merged geometry pairs; the pair bookkeeping would be wrong")
         self._geom_model = model
+        self._geometry_owner = np.repeat(np.arange(self.n_pairs), np.diff(self.pair_offsets))  # (GP,) link pair
         self._geom_data = pin.GeometryData(model)
         self._data = self.robot.model.createData()
 
@@ -151,12 +156,17 @@ class ExactTier:
             if f.any():
                 kernels.collide_batch(q, *self._kernel_args(), f, bool(stop_at_first), out)
             return out
+        # coal only on the geometry pairs whose hulls intersect (hulls apart => meshes apart)
+        hull_hit = np.zeros((len(q), len(self.geometry_pairs)), dtype=bool)
+        if f.any():
+            kernels.geometry_hits_batch(q, *self._kernel_args(), f, MESH_MARGIN, hull_hit)
         model, data, gm, gd = self.robot.model, self._data, self._geom_model, self._geom_data
-        off = self.pair_offsets
-        for i in np.flatnonzero(f.any(axis=1)):
+        owner = self._geometry_owner
+        for i in np.flatnonzero(hull_hit.any(axis=1)):
             pin.updateGeometryPlacements(model, data, gm, gd, q[i])
-            for p in np.flatnonzero(f[i]):
-                if any(pin.computeCollision(gm, gd, int(k)) for k in range(off[p], off[p + 1])):
+            for k in np.flatnonzero(hull_hit[i]):
+                p = owner[k]
+                if not out[i, p] and pin.computeCollision(gm, gd, int(k)):
                     out[i, p] = True
                     if stop_at_first:
                         break

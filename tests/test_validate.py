@@ -428,3 +428,81 @@ def test_cli_accept_srdf_counts_switched_off_collisions_without_failing(capsys):
     doc = json.loads(capsys.readouterr().out)
     assert code == 0 and doc["accept_disabled"] and doc["switched_off"]["missed_configurations"] > 0
     assert {tuple(r["pair"]) for r in doc["switched_off"]["missed"]} >= {("panda_link5", "panda_hand")}
+
+
+# -- the exact tier in validate, bench and demo (issue 15 parts 1 and 3) ----------------------------
+@pytest.fixture(scope="module")
+def panda_auto(panda):
+    from elcaps.fitting import fit
+
+    return fit(panda, shapes="auto", max_shapes=1)
+
+
+@pytest.mark.parametrize("mode", ["meshes", "hulls"])
+def test_exact_free_rejection_matches_coal(panda, panda_auto, mode):
+    """validate_models(exact=...): the tier's verdicts against coal per link pair (an oracle of its
+    own here: every geometry pair through pin.computeCollisions). With "meshes" the tier gives coal's
+    verdict, so its free rejection and its false positives are 0; with "hulls" it misses nothing."""
+    n, seed = 200, 41
+    result = validate_models(panda, {"auto": panda_auto}, samples=n, seed=seed, distance_samples=0,
+                             switched_off=False, exact=mode)
+    f = result.fits["auto"]
+    Q = panda.random_configurations(n, seed)
+    coal_hits = _coal_link_pair_hits(panda, Q)
+    none = np.zeros(n, dtype=bool)
+    mesh = np.stack([coal_hits.get(frozenset(p), none) for p in panda_auto.pairs], axis=1)
+    free = ~mesh.any(axis=1)
+    assert f.free_configs == int(free.sum()) > 0 and f.free_rejected > 0  # the shapes alone reject some
+    assert f.exact == mode and f.exact_false_negatives == 0 and f.passed
+    assert f.exact_free_rejected <= f.free_rejected
+    assert int(f.exact_counts[:, 2].sum()) == int(mesh.sum())  # every mesh collision found
+    if mode == "meshes":
+        assert f.exact_free_rejected == 0 and int(f.exact_counts[:, 1].sum()) == 0
+        assert f.exact_free_rejection == 0.0 and f.exact_free_rejection_pairs == []
+    doc = result.to_dict()["fits"]["auto"]
+    assert doc["exact"]["mode"] == mode and doc["exact"]["free_rejected"] == f.exact_free_rejected
+    from elcaps.cli.validate import free_rejection_lines
+
+    lines = free_rejection_lines(result)
+    assert "shapes alone" in lines[0] and f"exact tier ({mode})" in lines[1]
+
+
+def test_exact_report_and_bad_mode(panda, panda_auto, tmp_path):
+    from elcaps.errors import ElcapsError
+    from elcaps.validation.report import write_report
+
+    result = validate_models(panda, {"auto": panda_auto}, samples=60, seed=3, distance_samples=2,
+                             switched_off=False, exact="hulls")
+    text = write_report(result, tmp_path)["markdown"].read_text()
+    section = text.split("## Free rejection")[1].split("##")[0]
+    assert "shapes alone" in section and "shapes + exact tier (hulls)" in section
+    with pytest.raises(ElcapsError, match="exact"):
+        validate_models(panda, {"auto": panda_auto}, samples=5, exact="mesh")
+
+
+def test_exact_benchmark_rows_and_agreement(panda, panda_auto):
+    """run_exact_benchmark: coal and the tier on the same configurations; the tier's verdict equals
+    coal's with "meshes" (0 missed, 0 extra), the free rows are free for coal too."""
+    from elcaps.tools.bench import run_exact_benchmark
+
+    res = run_exact_benchmark(panda, panda_auto, "meshes", samples=100, coal_samples=40, free_samples=30)
+    assert res["free_samples"] == 30 and res["free_drawn"] >= 100
+    c = res["checks"]
+    assert c["all_missed_vs_coal"] == c["all_extra_vs_coal"] == c["free_missed_vs_coal"] == 0
+    assert c["free_extra_vs_coal"] == 0 and c["free_coal_collision_fraction"] == 0.0
+    assert set(res["targets"]) == {"all", "free"} and res["targets"]["free"]["target"] == 10.0
+    res = run_exact_benchmark(panda, panda_auto, "hulls", samples=100, coal_samples=40, free_samples=20)
+    assert res["checks"]["all_missed_vs_coal"] == res["checks"]["free_missed_vs_coal"] == 0
+    assert res["checks"]["all_fused_equals_checker"] and res["checks"]["free_fused_equals_checker"]
+    assert any("fused" in r["name"] for r in res["rows"])
+
+
+def test_cli_validate_exact_json(capsys):
+    from elcaps.cli.main import main
+
+    status = main(["validate", "panda", "--samples", "60", "--distance-samples", "0", "--no-capsule",
+                   "--no-progress", "--exact", "meshes", "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert status == 0
+    exact = doc["fits"]["auto"]["exact"]
+    assert exact["mode"] == "meshes" and exact["free_rejected"] == 0 and exact["false_negatives"] == 0

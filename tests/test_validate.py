@@ -506,3 +506,18 @@ def test_cli_validate_exact_json(capsys):
     assert status == 0
     exact = doc["fits"]["auto"]["exact"]
     assert exact["mode"] == "meshes" and exact["free_rejected"] == 0 and exact["false_negatives"] == 0
+
+
+@pytest.mark.slow  # two panda fits: ~30 s on a loaded 2-core machine
+def test_demo_shows_free_rejection_with_and_without_the_tier(capsys, tmp_path):
+    """demo (panda, small): the free rejection of the shapes alone and with the exact tier, not the bare
+    collision percentage; the tier's free rejection never exceeds the shapes'."""
+    from elcaps.cli.main import main
+
+    status = main(["demo", "--robot", "panda", "--samples", "300", "--validate-samples", "120", "--no-picture",
+                   "--out", str(tmp_path / "demo"), "--exact", "meshes"])
+    out = capsys.readouterr().out
+    assert status == 0
+    assert "in self-collision by the shapes" not in out
+    lines = [line for line in out.splitlines() if "free rejection, auto" in line]
+    assert len(lines) == 2 and "shapes alone" in lines[0] and "exact tier (meshes): 0 of" in lines[1]

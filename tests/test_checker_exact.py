@@ -122,3 +122,20 @@ def test_distance_jacobian_of_exact_pairs_matches_finite_differences(checkers):
         np.testing.assert_allclose(ch.distance_jacobian(q)[p], fd, atol=1e-6)
         signs.add(bool(ch.distances(q)[p] < 0))
     assert signs == {True, False}  # both EPA (overlapping hulls) and GJK rows were checked
+
+
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_fused_hulls_pass_equals_coal_convex(checkers, name):
+    """check.overlap.in_collision_hulls (filter + hulls in one compiled pass, stopping at the first
+    pair) gives coal.Convex's verdict per configuration, on random and on hull-free configurations."""
+    from elcaps.check.overlap import in_collision_hulls
+
+    ch = checkers(name, "hulls")
+    Q = np.ascontiguousarray(ch.robot.random_configurations(ROBOTS[name], seed=35))
+    want = coal_hull_reference(ch.exact_tier, Q)[0].any(axis=1)
+    got = in_collision_hulls(ch, Q)
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(got, ch.in_collision(Q))
+    free = np.ascontiguousarray(Q[~want])  # the full scan: every pair filtered, none colliding
+    if len(free):
+        assert not in_collision_hulls(ch, free).any()

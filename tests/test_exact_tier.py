@@ -239,3 +239,16 @@ def test_meshes_equal_compute_collisions_many(tiers, name):
     Q = tier.robot.random_configurations(10_000 if name == "panda" else 3000, seed=22)
     flagged = np.ones((len(Q), tier.n_pairs), dtype=bool)
     np.testing.assert_array_equal(tier.collide(Q, flagged), MeshOracle(tier.robot, tier.pairs).collisions(Q))
+
+
+def test_meshes_margin_keeps_coal_verdict_on_nearly_touching_hulls(load_cached):
+    """coal calls two gripper meshes colliding whose hulls are 9.9e-7 m apart (talos, seed 22,
+    configuration 688): the "meshes" tier's hull filter must still send that pair to coal."""
+    robot = load_cached("talos")
+    pair = ("gripper_right_motor_double_link", "gripper_right_fingertip_1_link")
+    q = robot.random_configurations(3000, seed=22)[688:689]
+    hulls = ExactTier(robot, [pair], mode="hulls")
+    d = hulls.distances(q, np.ones((1, 1), dtype=bool))[0, 0]
+    want = MeshOracle(robot, [pair]).collisions(q)
+    assert want[0, 0] and 0 < d < 1e-5
+    assert ExactTier(robot, [pair], mode="meshes").collide(q, np.ones((1, 1), dtype=bool))[0, 0]

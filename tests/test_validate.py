@@ -521,3 +521,18 @@ def test_demo_shows_free_rejection_with_and_without_the_tier(capsys, tmp_path):
     assert "in self-collision by the shapes" not in out
     lines = [line for line in out.splitlines() if "free rejection, auto" in line]
     assert len(lines) == 2 and "shapes alone" in lines[0] and "exact tier (meshes): 0 of" in lines[1]
+
+
+@pytest.mark.slow  # coal and the hull tier on 941 Talos configurations: ~40 s on a loaded machine
+def test_exact_hulls_coal_tolerance_is_not_a_miss(load_cached):
+    """Talos, seed 0, configuration 940: coal calls gripper_left_motor_double_link–fingertip_1_link's
+    meshes colliding while their hulls (which contain them) are 4.1e-7 m apart. validate --exact hulls
+    counts it as coal's tolerance, not as a missed collision; every other mesh collision is found."""
+    robot = load_cached("talos")
+    body = sphere_model(robot, 1.5).with_pairs([("gripper_left_motor_double_link", "gripper_left_fingertip_1_link"),
+                                                 ("arm_left_5_link", "arm_left_7_link")])
+    result = validate_models(robot, {"big": body}, samples=941, seed=0, distance_samples=0, switched_off=False,
+                             distance_function=sphere_distances, exact="hulls")
+    f = result.fits["big"]
+    assert f.exact_coal_tolerance == 1 and f.exact_false_negatives == 0
+    assert int(f.exact_counts[:, 0].sum()) == 1 and f.false_negatives == 0

@@ -123,7 +123,9 @@ def free_rejection_lines(result) -> list[str]:
         if f.exact is not None:
             out.append(f"free rejection, {name} + exact tier ({f.exact}): {f.exact_free_rejected} of "
                        f"{f.free_configs} ({100 * f.exact_free_rejection:.1f} %)" + _by(f.exact_free_rejection_pairs)
-                       + f"; {f.exact_false_negatives} missed collisions")
+                       + f"; {f.exact_false_negatives} missed collisions"
+                       + (f" ({f.exact_coal_tolerance} more where coal calls meshes colliding whose hulls are "
+                          f"< 1e-5 m apart: coal's tolerance)" if f.exact_coal_tolerance else ""))
     return out
 
 

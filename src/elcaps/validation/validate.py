@@ -103,6 +103,10 @@ class FitValidation:
         The pairs responsible with the tier (as ``free_rejection_pairs``).
     exact_seconds : float
         Time of ``Checker(..., exact=exact).colliding_pairs`` on the samples.
+    exact_coal_tolerance : int
+        ``"hulls"``: samples where coal calls the meshes colliding and the hulls (which contain them)
+        are apart by less than ``MESH_MARGIN`` (1e-5 m): coal's collision tolerance, not a miss;
+        counted apart from :attr:`exact_false_negatives`.
     """
 
     name: str
@@ -128,6 +132,7 @@ class FitValidation:
     exact_free_rejected: int = 0
     exact_free_rejection_pairs: list[dict[str, Any]] = field(default_factory=list)
     exact_seconds: float = 0.0
+    exact_coal_tolerance: int = 0
 
     # -- totals ----------------------------------------------------------------------------------
     @property
@@ -180,8 +185,11 @@ class FitValidation:
 
     @property
     def exact_false_negatives(self) -> int:
-        """(configuration, pair) samples colliding on the meshes that the tier calls free (0 without a tier)."""
-        return int(self.exact_counts[:, 0].sum()) if self.exact_counts is not None else 0
+        """(configuration, pair) samples colliding on the meshes that the tier calls free (0 without a tier),
+        except coal's tolerance cases (:attr:`exact_coal_tolerance`)."""
+        if self.exact_counts is None:
+            return 0
+        return int(self.exact_counts[:, 0].sum()) - self.exact_coal_tolerance
 
     @property
     def missed_switched_off(self) -> int:
@@ -213,6 +221,7 @@ class FitValidation:
                 "free_rejected": self.exact_free_rejected,
                 "free_rejection_pairs": list(self.exact_free_rejection_pairs),
                 "false_negatives": self.exact_false_negatives,
+                "coal_tolerance": self.exact_coal_tolerance,
                 "false_positives": int(self.exact_counts[:, 1].sum()) if self.exact_counts is not None else 0,
                 "seconds": self.exact_seconds},
             "false_negatives": self.false_negatives,
@@ -590,13 +599,20 @@ def validate_models(
         tier: dict[str, Any] = {}
         if exact is not None:
             from ..check.checker import Checker
+            from ..check.exact.tier import MESH_MARGIN
 
             t0 = time.perf_counter()
-            exact_hit = (Checker(robot, body, exact=exact).colliding_pairs(Q) if pairs
+            exact_checker = Checker(robot, body, exact=exact) if pairs else None
+            exact_hit = (exact_checker.colliding_pairs(Q) if exact_checker is not None
                          else np.zeros((samples, 0), dtype=bool))
             _, n_exact, exact_rows = free_rejection_pairs(list(pairs), mesh_hit, exact_hit)
             tier = {"exact": exact, "exact_counts": confusion(mesh_hit, exact_hit), "exact_free_rejected": n_exact,
                     "exact_free_rejection_pairs": exact_rows, "exact_seconds": time.perf_counter() - t0}
+            missed = mesh_hit & ~exact_hit
+            if exact == "hulls" and exact_checker is not None and missed.any():
+                rows = np.flatnonzero(missed.any(axis=1))
+                gap = exact_checker.exact_tier.distances(np.ascontiguousarray(Q[rows]), missed[rows])[missed[rows]]
+                tier["exact_coal_tolerance"] = int(np.count_nonzero(gap < MESH_MARGIN))
         called_free = int(np.count_nonzero(off_rest & ~shape_hit.any(axis=1))) if shape_hit.shape[1] \
             else int(off_rest.sum())
         fits[name] = FitValidation(

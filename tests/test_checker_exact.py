@@ -139,3 +139,17 @@ def test_fused_hulls_pass_equals_coal_convex(checkers, name):
     free = np.ascontiguousarray(Q[~want])  # the full scan: every pair filtered, none colliding
     if len(free):
         assert not in_collision_hulls(ch, free).any()
+
+
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_fused_meshes_pass_equals_compute_collisions(checkers, name):
+    """check.overlap.in_collision_meshes (filter + hull filter in one pass, then coal on the geometry
+    pairs whose hulls are within the margin) gives pin.computeCollisions' verdict per configuration."""
+    from elcaps.check.overlap import in_collision_meshes
+
+    ch = checkers(name, "meshes")
+    Q = np.ascontiguousarray(ch.robot.random_configurations(ROBOTS[name], seed=36))
+    want = MeshOracle(ch.robot, ch.pairs).collisions(Q).any(axis=1)
+    got = in_collision_meshes(ch, Q)
+    assert want.any() and not want.all()
+    np.testing.assert_array_equal(got, want)

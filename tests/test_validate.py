@@ -490,6 +490,7 @@ def test_exact_benchmark_rows_and_agreement(panda, panda_auto):
     c = res["checks"]
     assert c["all_missed_vs_coal"] == c["all_extra_vs_coal"] == c["free_missed_vs_coal"] == 0
     assert c["free_extra_vs_coal"] == 0 and c["free_coal_collision_fraction"] == 0.0
+    assert c["all_fused_equals_checker"] and c["free_fused_equals_checker"]
     assert set(res["targets"]) == {"all", "free"} and res["targets"]["free"]["target"] == 10.0
     res = run_exact_benchmark(panda, panda_auto, "hulls", samples=100, coal_samples=40, free_samples=20)
     assert res["checks"]["all_missed_vs_coal"] == res["checks"]["free_missed_vs_coal"] == 0

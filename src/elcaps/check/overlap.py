@@ -27,7 +27,7 @@ import numpy as np
 
 from ..geometry.narrowphase.kernels import general_value_bounded, overlap_fast
 from ..robot.kinematics import joint_placements_one
-from .exact.kernels import geometry_pair_intersect
+from .exact.kernels import _center, geometry_pair_distance, geometry_pair_intersect, hull_intersect
 from .kernels import CHUNK, _pose, _scratch, round_block, segment_distance, world_shape
 
 
@@ -172,6 +172,95 @@ def hulls_in_collision_batch(q, kin, shapes, sp, n_round, hull_kin, gjoint, V, N
             out[i] = hit
 
 
+@nb.njit(cache=True, parallel=True, error_model="numpy")
+def hulls_near_batch(q, kin, shapes, sp, n_round, hull_kin, gjoint, V, NB, NO, off, center, radius,
+                     gpairs, poff, margin, out, chunk=CHUNK):
+    """``out (N, GP)`` bool (caller zeroes it): the geometry pairs, of the link pairs whose shapes
+    overlap, whose hulls intersect or are closer than ``margin`` — the shapes' filter and the
+    ``"meshes"`` tier's hull filter (``geometry_hits_batch``) in one compiled pass. Arguments as
+    :func:`hulls_in_collision_batch`."""
+    n = q.shape[0]
+    shape_joint, shape_kind, shape_local, _, _ = shapes
+    sp_a, sp_b, sp_pair, _ = sp
+    parent, code, idx_q, placement, axis = hull_kin
+    nj = parent.shape[0]
+    npairs = poff.shape[0] - 1
+    for c in nb.prange((n + chunk - 1) // chunk):
+        scratch = _scratch(kin, shapes, n_round, n_round)
+        oMi, world, seg, _, _, done = scratch
+        hMi = np.zeros((nj + 1, 12))
+        hMi[nj, 0] = hMi[nj, 4] = hMi[nj, 8] = 1.0
+        wa = np.empty(3)
+        wb = np.empty(3)
+        decided = np.zeros(npairs, dtype=np.bool_)
+        for i in range(c * chunk, min(n, (c + 1) * chunk)):
+            _pose(q, i, kin, shapes, oMi, world, seg, True)
+            for s in range(shape_joint.shape[0]):
+                done[s] = 0.0
+            for p in range(npairs):
+                decided[p] = False
+            posed = False
+            for k in range(sp_a.shape[0]):
+                p = sp_pair[k]
+                if decided[p]:
+                    continue
+                if not _shape_pair_close(k, sp_a[k], sp_b[k], n_round, shape_kind, shape_joint, shape_local, oMi,
+                                         world, seg, done):
+                    continue
+                decided[p] = True
+                if not posed:
+                    joint_placements_one(q, i, parent, code, idx_q, placement, axis, hMi)
+                    posed = True
+                for g in range(poff[p], poff[p + 1]):
+                    a = gpairs[g, 0]
+                    b = gpairs[g, 1]
+                    Ma, Mb = hMi[gjoint[a]], hMi[gjoint[b]]
+                    cax, cay, caz = _center(center[a], Ma)
+                    cbx, cby, cbz = _center(center[b], Mb)
+                    dx, dy, dz = cbx - cax, cby - cay, cbz - caz
+                    rr = radius[a] + radius[b] + margin
+                    if dx * dx + dy * dy + dz * dz > rr * rr:
+                        continue
+                    if hull_intersect(V, NB, NO, off[a], off[a + 1], Ma, off[b], off[b + 1], Mb, dx, dy, dz):
+                        out[i, g] = True
+                    else:
+                        out[i, g] = geometry_pair_distance(V, NB, NO, off, center, radius, a, b, Ma, Mb, wa,
+                                                           wb) < margin
+
+
+def in_collision_meshes(checker, Q: np.ndarray) -> np.ndarray:
+    """``(N,)`` bool: ``checker.in_collision(Q)`` for a checker with ``exact="meshes"``: one compiled pass
+    (:func:`hulls_near_batch`) picks the geometry pairs coal must decide, then coal through Pinocchio
+    on those only, stopping each configuration at its first collision. ``Q (N, nq)`` float64
+    C-contiguous, already validated."""
+    import pinocchio as pin
+
+    from .exact.tier import MESH_MARGIN
+
+    tier = checker.exact_tier
+    k = tier._kin
+    near = np.zeros((Q.shape[0], len(tier.geometry_pairs)), dtype=np.bool_)
+    chunk = max(1, min(CHUNK, Q.shape[0] // (4 * nb.get_num_threads())))
+    with nb.parallel_chunksize(1):
+        hulls_near_batch(Q, checker._kin, checker._shapes, hulls_order(checker), checker._n_round,
+                         (k.parent, k.code, k.idx_q, k.placement, k.axis), *tier._kernel_args()[5:], MESH_MARGIN,
+                         near, chunk)
+    out = np.zeros(Q.shape[0], dtype=np.bool_)
+    model, data, gm, gd = checker.robot.model, tier._data, tier._geom_model, tier._geom_data
+    rows, cols = np.nonzero(near)
+    starts = np.flatnonzero(np.r_[True, rows[1:] != rows[:-1]]) if len(rows) else rows
+    ends = np.r_[starts[1:], len(rows)]
+    collide, update = pin.computeCollision, pin.updateGeometryPlacements
+    for s, e in zip(starts.tolist(), ends.tolist(), strict=True):
+        i = int(rows[s])
+        update(model, data, gm, gd, Q[i])
+        for g in cols[s:e].tolist():
+            if collide(gm, gd, g):
+                out[i] = True
+                break
+    return out
+
+
 ORDER_SAMPLES = 256  # random configurations that order the pairs of the fused pass (most colliding hulls first)
 ORDER_SEED = 20261213
 
@@ -270,4 +359,5 @@ def flags_serial(q, kin, shapes, sp, n_round, cutoff, out):
         config_flags(q, k, kin, shapes, sp, n_round, cutoff, scratch, out)
 
 
-__all__ = ["config_flags", "flags_batch", "flags_serial", "hulls_in_collision_batch", "in_collision_hulls"]
+__all__ = ["config_flags", "flags_batch", "flags_serial", "hulls_in_collision_batch", "hulls_near_batch",
+           "in_collision_hulls", "in_collision_meshes"]

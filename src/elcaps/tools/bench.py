@@ -501,16 +501,17 @@ def run_exact_benchmark(robot: Robot, body: BodyModel, mode: str, samples: int =
         us = t_exact / len(batch_q) * 1e6
         rows.append({"name": f"elcaps Checker.in_collision exact={mode}, batch ({threads} threads) [{kind}]",
                      "us_per_config": us, "configs": len(batch_q), "speedup": coal_us[kind] / us})
-        if mode == "hulls":  # the fused pass (filter + hulls in one kernel) the Checker should call
-            from ..check.overlap import in_collision_hulls
+        # the fused pass (filter + hulls in one kernel) the Checker should call
+        from ..check import overlap
 
-            fused_hit = in_collision_hulls(checker, batch_q)
-            checks[f"{kind}_fused_equals_checker"] = bool(np.array_equal(
-                fused_hit, np.asarray(checker.in_collision(batch_q), dtype=bool)))
-            t_fused = _best_time(lambda bq=batch_q: in_collision_hulls(checker, bq), repeat=3)[0]
-            us = t_fused / len(batch_q) * 1e6
-            rows.append({"name": f"elcaps exact=hulls fused pass (check.overlap.in_collision_hulls) [{kind}]",
-                         "us_per_config": us, "configs": len(batch_q), "speedup": coal_us[kind] / us})
+        fused = overlap.in_collision_hulls if mode == "hulls" else overlap.in_collision_meshes
+        fused_hit = fused(checker, batch_q)
+        checks[f"{kind}_fused_equals_checker"] = bool(np.array_equal(
+            fused_hit, np.asarray(checker.in_collision(batch_q), dtype=bool)))
+        t_fused = _best_time(lambda bq=batch_q, fn=fused: fn(checker, bq), repeat=3 if mode == "hulls" else 2)[0]
+        us = t_fused / len(batch_q) * 1e6
+        rows.append({"name": f"elcaps exact={mode} fused pass (check.overlap.{fused.__name__}) [{kind}]",
+                     "us_per_config": us, "configs": len(batch_q), "speedup": coal_us[kind] / us})
         t_shapes = _best_time(lambda bq=batch_q: shapes_only.in_collision(bq), repeat=3)[0]
         rows.append({"name": f"elcaps in_collision shapes alone, batch ({threads} threads) [{kind}]",
                      "us_per_config": t_shapes / len(batch_q) * 1e6, "configs": len(batch_q),

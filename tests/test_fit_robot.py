@@ -105,9 +105,10 @@ def test_forced_kind(ur5, mode):
 
 
 def test_auto_is_no_larger_than_forced(ur5):
-    auto = fit(ur5, max_overshoot=None, keep_clear=None)
+    # separate=False: a swept separator may split a forced fit, and then shapes_of(link)[0] is one part
+    auto = fit(ur5, max_overshoot=None, keep_clear=None, separate=False)
     for mode in ("capsule", "sphere", "ellipsoid"):
-        forced = fit(ur5, shapes=mode, max_overshoot=None, keep_clear=None)
+        forced = fit(ur5, shapes=mode, max_overshoot=None, keep_clear=None, separate=False)
         for link in ur5.links:
             assert auto.shapes_of(link)[0].volume <= forced.shapes_of(link)[0].volume * 1.02
 

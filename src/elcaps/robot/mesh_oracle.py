@@ -19,12 +19,14 @@ Three queries, each a loop over configurations calling Pinocchio's C++ loop over
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import coal
 import numpy as np
 import pinocchio as pin
 
-from .model import Robot
+if TYPE_CHECKING:
+    from .model import Robot
 
 Progress = Callable[[int], None]
 

@@ -199,10 +199,10 @@ def world_shapes(oMi, shape_joint, shape_local, seg_local, need_world, world, se
     """World segment columns ``seg[0:6, s]`` of every shape (rows 6–9 do not move and are set by
     :func:`_scratch`) and world packed params of those that need them (none with ``lazy``: the
     caller computes them with :func:`world_shape` when a pair needs them). With ``select`` (S,)
-    bool, only the shapes with ``select[s] == want``."""
+    bool, only the shapes with ``select[s] == want`` (an empty ``select``: every shape)."""
     for s in range(shape_joint.shape[0]):
         if select is not None:
-            if select[s] != want:
+            if select.shape[0] > 0 and select[s] != want:
                 continue
         j = shape_joint[s]
         if j < 0:
@@ -223,8 +223,11 @@ def world_shapes(oMi, shape_joint, shape_local, seg_local, need_world, world, se
 def _pose(q, i, kin, shapes, oMi, world, seg, lazy=False):
     parent, code, idx_q, placement, axis = kin
     shape_joint, _, shape_local, seg_local, need_world = shapes
-    joint_placements_one(q, i, parent, code, idx_q, placement, axis, oMi)
-    world_shapes(oMi, shape_joint, shape_local, seg_local, need_world, world, seg, lazy)
+    every = need_world[:0]  # an empty selection (every joint, every shape), typed as in config_in_collision:
+    # one compiled specialisation of joint_placements_one and world_shapes serves both
+    joint_placements_one(q, i, parent, code, idx_q, placement, axis, oMi, every, bool(True))  # noqa: UP018
+    world_shapes(oMi, shape_joint, shape_local, seg_local, need_world, world, seg, bool(lazy), every,
+                 bool(True))  # noqa: UP018
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -298,7 +301,7 @@ FIRST_ROUND = 4  # round pairs tested first, before the poses of the other joint
 FIRST_GENERAL = 2  # general pairs tested first, likewise
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")  # (not inlined: one compiled copy serves both calls)
 def _general_overlap(k0, k1, oMi, shapes, sp, seg, world, done):
     """Whether some general shape pair ``k0 <= k < k1`` overlaps (cheapest test first); computes
     shapes' world params lazily (``done[s]``)."""
@@ -324,7 +327,25 @@ def _general_overlap(k0, k1, oMi, shapes, sp, seg, world, done):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def config_in_collision(q, i, kin, shapes, sp, n_round, paper, first, scratch):
+def config_in_collision_paper(q, i, kin, shapes, sp, scratch):
+    """``method="paper"``: whether some shape pair collides at ``q[i]`` by the paper's test
+    (:func:`~elcaps.geometry.narrowphase.kernels.paper_collide`), in the order of ``sp``, stopping
+    at the first. A kernel of its own, so that the exact method never compiles the paper's tests."""
+    oMi, world, seg, _, _, _ = scratch
+    shape_kind = shapes[1]
+    sp_a, sp_b = sp[0], sp[1]
+    _pose(q, i, kin, shapes, oMi, world, seg)
+    for k in range(sp_a.shape[0]):
+        a = sp_a[k]
+        b = sp_b[k]
+        hit, _d = paper_collide(shape_kind[a], world[a], shape_kind[b], world[b])
+        if hit:
+            return True
+    return False
+
+
+@nb.njit(cache=True, error_model="numpy")
+def config_in_collision(q, i, kin, shapes, sp, n_round, first, scratch):
     """Whether some shape pair overlaps (signed distance < 0) at ``q[i]``.
 
     Stops at the first overlap found. The pairs come in the checker's collision order (the most
@@ -338,32 +359,27 @@ def config_in_collision(q, i, kin, shapes, sp, n_round, paper, first, scratch):
     """
     oMi, world, seg, gather, rdist, done = scratch
     parent, code, idx_q, placement, axis = kin
-    shape_joint, shape_kind, shape_local, seg_local, need_world = shapes
+    shape_joint, _, shape_local, seg_local, need_world = shapes
     sp_a, sp_b, _, static = sp
-    if paper:
-        _pose(q, i, kin, shapes, oMi, world, seg)
-        for k in range(sp_a.shape[0]):
-            a = sp_a[k]
-            b = sp_b[k]
-            hit, _d = paper_collide(shape_kind[a], world[a], shape_kind[b], world[b])
-            if hit:
-                return True
-        return False
     first_joint, first_shape = first
     for s in range(shape_joint.shape[0]):
         done[s] = 0.0  # world params of general shapes: computed when a pair needs them
-    joint_placements_one(q, i, parent, code, idx_q, placement, axis, oMi, first_joint, True)
-    world_shapes(oMi, shape_joint, shape_local, seg_local, need_world, world, seg, True, first_shape, True)
+    # (bool(...), int(...): flags and indices typed as values, not literals, so that one compiled
+    # specialisation of each callee serves both phases)
+    joint_placements_one(q, i, parent, code, idx_q, placement, axis, oMi, first_joint, bool(True))  # noqa: UP018
+    world_shapes(oMi, shape_joint, shape_local, seg_local, need_world, world, seg, bool(True), first_shape,  # noqa: UP018
+                 bool(True))  # noqa: UP018
     k1 = min(FIRST_ROUND, n_round)
-    round_block(seg, sp_a, sp_b, static, 0, k1, gather, rdist)
+    round_block(seg, sp_a, sp_b, static, int(0), k1, gather, rdist)  # noqa: RUF046, UP018
     for k in range(k1):
         if rdist[k] < 0.0:
             return True
     g1 = min(n_round + FIRST_GENERAL, sp_a.shape[0])
     if _general_overlap(n_round, g1, oMi, shapes, sp, seg, world, done):
         return True
-    joint_placements_one(q, i, parent, code, idx_q, placement, axis, oMi, first_joint, False)
-    world_shapes(oMi, shape_joint, shape_local, seg_local, need_world, world, seg, True, first_shape, False)
+    joint_placements_one(q, i, parent, code, idx_q, placement, axis, oMi, first_joint, bool(False))  # noqa: UP018
+    world_shapes(oMi, shape_joint, shape_local, seg_local, need_world, world, seg, bool(True), first_shape,  # noqa: UP018
+                 bool(False))  # noqa: UP018
     for k0 in range(FIRST_ROUND, n_round, BLOCK):
         k1 = min(k0 + BLOCK, n_round)
         round_block(seg, sp_a, sp_b, static, k0, k1, gather, rdist)
@@ -438,21 +454,54 @@ def distances_serial(q, kin, shapes, sp, rows, direct, cutoff, use_cutoff, out):
 
 
 @nb.njit(cache=True, parallel=True)
-def in_collision_batch(q, kin, shapes, sp, n_round, paper, first, out, chunk=CHUNK):
-    """``out (N,)`` bools for ``q (N, nq)`` (parallel over chunks of ``chunk`` configurations)."""
+def _in_collision_batch(q, kin, shapes, sp, n_round, first, out, chunk):
     n = q.shape[0]
     for c in nb.prange((n + chunk - 1) // chunk):
         scratch = _scratch(kin, shapes, n_round, n_round)
         for k in range(c * chunk, min(n, (c + 1) * chunk)):
-            out[k] = config_in_collision(q, k, kin, shapes, sp, n_round, paper, first, scratch)
+            out[k] = config_in_collision(q, k, kin, shapes, sp, n_round, first, scratch)
+
+
+@nb.njit(cache=True, parallel=True)
+def _in_collision_batch_paper(q, kin, shapes, sp, out, chunk):
+    n = q.shape[0]
+    for c in nb.prange((n + chunk - 1) // chunk):
+        scratch = _scratch(kin, shapes, 0, 0)
+        for k in range(c * chunk, min(n, (c + 1) * chunk)):
+            out[k] = config_in_collision_paper(q, k, kin, shapes, sp, scratch)
 
 
 @nb.njit(cache=True)
-def in_collision_serial(q, kin, shapes, sp, n_round, paper, first, out):
-    """Same as :func:`in_collision_batch` on the calling thread."""
+def _in_collision_serial(q, kin, shapes, sp, n_round, first, out):
     scratch = _scratch(kin, shapes, n_round, n_round)
     for k in range(q.shape[0]):
-        out[k] = config_in_collision(q, k, kin, shapes, sp, n_round, paper, first, scratch)
+        out[k] = config_in_collision(q, k, kin, shapes, sp, n_round, first, scratch)
+
+
+@nb.njit(cache=True)
+def _in_collision_serial_paper(q, kin, shapes, sp, out):
+    scratch = _scratch(kin, shapes, 0, 0)
+    for k in range(q.shape[0]):
+        out[k] = config_in_collision_paper(q, k, kin, shapes, sp, scratch)
+
+
+def in_collision_batch(q: np.ndarray, kin: tuple, shapes: tuple, sp: tuple, n_round: int, paper: bool,
+                       first: tuple, out: np.ndarray, chunk: int = CHUNK) -> None:
+    """``out (N,)`` bools for ``q (N, nq)`` (parallel over chunks of ``chunk`` configurations).
+    ``paper``: the paper's tests (a kernel of its own, compiled only when used)."""
+    if paper:
+        _in_collision_batch_paper(q, kin, shapes, sp, out, chunk)
+    else:
+        _in_collision_batch(q, kin, shapes, sp, n_round, first, out, chunk)
+
+
+def in_collision_serial(q: np.ndarray, kin: tuple, shapes: tuple, sp: tuple, n_round: int, paper: bool,
+                        first: tuple, out: np.ndarray) -> None:
+    """Same as :func:`in_collision_batch` on the calling thread."""
+    if paper:
+        _in_collision_serial_paper(q, kin, shapes, sp, out)
+    else:
+        _in_collision_serial(q, kin, shapes, sp, n_round, first, out)
 
 
 @nb.njit(cache=True)
@@ -465,9 +514,12 @@ def witnesses(q, kin, shapes, sp, n_pairs, dist, best_a, best_b, wa, wb, normal)
     oMi, world, seg, _, _, _ = _scratch(kin, shapes, 0, 0)
     parent, code, idx_q, placement, axis = kin
     shape_joint, shape_kind, shape_local, seg_local, _ = shapes
-    joint_placements_one(q.reshape(1, -1), 0, parent, code, idx_q, placement, axis, oMi)
     need = np.ones(shape_joint.shape[0], dtype=np.bool_)
-    world_shapes(oMi, shape_joint, shape_local, seg_local, need, world, seg)
+    # (values, not literals, and an empty selection: the specialisations of _pose)
+    joint_placements_one(q.reshape(1, -1), int(0), parent, code, idx_q, placement, axis, oMi,  # noqa: RUF046, UP018
+                         need[:0], bool(True))  # noqa: UP018
+    world_shapes(oMi, shape_joint, shape_local, seg_local, need, world, seg, bool(False), need[:0],  # noqa: UP018
+                 bool(True))  # noqa: UP018
     sp_a, sp_b, sp_pair, _ = sp
     ta = np.empty(3)
     tb = np.empty(3)
@@ -595,14 +647,18 @@ def _views(fdata, idata, bdata, work):
 
 @nb.njit(cache=True)
 def init_work(fdata, idata, bdata, work):
-    """Zero ``work`` and set the rows of the world segments that do not move (``seg[6:10]``)."""
-    (_, shapes, _, _, _, _), scratch, _ = _views(fdata, idata, bdata, work)
+    """Zero ``work`` and set the rows of the world segments that do not move (``seg[6:10]``).
+
+    Locates ``seg`` by the layout of :func:`_work_views` without building the other views (a few
+    array views compile in a fraction of the time of all of them)."""
     work[:] = 0.0
-    seg_local = shapes[3]
-    seg = scratch[2]
-    for s in range(seg_local.shape[0]):
+    n_shapes = idata[2 * I_SHAPE_JOINT + 1]
+    seg_local = _fseg(idata, fdata, F_SEG_LOCAL, 10)
+    o = max(idata[2 * I_PARENT + 1], 1) * 12 + n_shapes * 16
+    width = n_shapes + ROW_PAD
+    for s in range(n_shapes):
         for k in range(6, 10):
-            seg[k, s] = seg_local[s, k]
+            work[o + k * width + s] = seg_local[s, k]
 
 
 @nb.njit(cache=True)
@@ -647,12 +703,24 @@ def packed_distances(q, fdata, idata, bdata, work, cutoff, use_cutoff, validate,
 @nb.njit(cache=True)
 def packed_in_collision(q, fdata, idata, bdata, work, validate, out):
     """``out (N,)`` = the checker's ``in_collision`` of ``q (N, nq)`` on the calling thread, after
-    :func:`check_rows` if ``validate`` (its code is returned)."""
+    :func:`check_rows` if ``validate`` (its code is returned). ``method="exact"`` only (the paper's
+    tests: :func:`packed_in_collision_paper`)."""
     code = check_rows(q, idata) if validate else OK
     if code != OK:
         return code
     (kin, shapes, _, csp, _, first), scratch, meta = _views(fdata, idata, bdata, work)
-    paper = meta[META_PAPER] != 0
     for k in range(q.shape[0]):
-        out[k] = config_in_collision(q, k, kin, shapes, csp, meta[META_N_ROUND], paper, first, scratch)
+        out[k] = config_in_collision(q, k, kin, shapes, csp, meta[META_N_ROUND], first, scratch)
+    return OK
+
+
+@nb.njit(cache=True)
+def packed_in_collision_paper(q, fdata, idata, bdata, work, validate, out):
+    """:func:`packed_in_collision` for ``method="paper"``."""
+    code = check_rows(q, idata) if validate else OK
+    if code != OK:
+        return code
+    (kin, shapes, _, csp, _, _), scratch, _ = _views(fdata, idata, bdata, work)
+    for k in range(q.shape[0]):
+        out[k] = config_in_collision_paper(q, k, kin, shapes, csp, scratch)
     return OK

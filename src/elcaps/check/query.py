@@ -99,6 +99,8 @@ class Query:
         self._dist = np.empty((1, checker.n_pairs))
         self._hit = np.empty(1, dtype=np.bool_)
         self._nq = checker.robot.nq
+        # the paper's tests are a kernel of their own (compiled only for method="paper")
+        self._collide = K.packed_in_collision_paper if checker.method == "paper" else K.packed_in_collision
 
     def _rows(self, q: np.ndarray) -> np.ndarray:
         """``q`` as (N, nq) float64 C-contiguous, through the checker's full validation."""
@@ -124,14 +126,14 @@ class Query:
         """Whether one configuration ``q (nq,)`` collides; equal to ``checker.in_collision(q)``."""
         if type(q) is not np.ndarray or q.dtype is not _F64 or q.ndim != 1 or not q.flags.c_contiguous:
             return self._slow_in_collision(q)
-        if K.packed_in_collision(q.reshape(1, -1), self._fdata, self._idata, self._bdata, self._work, True,
+        if self._collide(q.reshape(1, -1), self._fdata, self._idata, self._bdata, self._work, True,
                                  self._hit):
             return self._slow_in_collision(q)
         return bool(self._hit[0])
 
     def _slow_in_collision(self, q: object) -> bool:
         Q = self._single(q)
-        K.packed_in_collision(Q, self._fdata, self._idata, self._bdata, self._work, False, self._hit)
+        self._collide(Q, self._fdata, self._idata, self._bdata, self._work, False, self._hit)
         return bool(self._hit[0])
 
     def min_distance(self, q: np.ndarray) -> float:
@@ -166,10 +168,10 @@ class Query:
         if Q.ndim != 2 or Q.shape[0] > K.CHUNK:
             return None
         if single:
-            if K.packed_in_collision(Q, self._fdata, self._idata, self._bdata, self._work, True, self._hit):
+            if self._collide(Q, self._fdata, self._idata, self._bdata, self._work, True, self._hit):
                 return None
             return bool(self._hit[0])
         out = np.empty(Q.shape[0], dtype=np.bool_)
-        if K.packed_in_collision(Q, self._fdata, self._idata, self._bdata, self._work, True, out):
+        if self._collide(Q, self._fdata, self._idata, self._bdata, self._work, True, out):
             return None
         return out

@@ -15,8 +15,14 @@ from ..geometry.shapes import Ellipsoid
 from .prepare import PointSet
 
 
-@njit(cache=True)
 def mvee(points: np.ndarray, tol: float = 1e-5, max_iter: int = 100000) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_mvee` on ``points`` as a C-contiguous float64 array, ``tol`` float, ``max_iter`` int:
+    one compiled specialisation whatever the caller passes (each one costs seconds to compile)."""
+    return _mvee(np.ascontiguousarray(points, dtype=np.float64), float(tol), int(max_iter))
+
+
+@njit(cache=True)
+def _mvee(points: np.ndarray, tol: float, max_iter: int) -> tuple[np.ndarray, np.ndarray]:
     """Minimum-volume enclosing ellipsoid of full-dimensional ``points`` (K, d).
 
     Khachiyan's barycentric iteration with Todd–Yildirim away steps and rank-one updates of the

@@ -334,13 +334,14 @@ def joint_placements_one(q, k, parent, code, idx_q, placement, axis, out, select
     parent, code, idx_q : (J,) int64; placement : (J, 12); axis : (J, 3)  (see :class:`Kinematics`).
     out : (J, 12) written with ``[R row-major, t]`` per joint.
     select : optional (J,) bool: only the joints with ``select[j] == want`` are computed (their
-        parents must be computed already or selected too).
+        parents must be computed already or selected too). An empty array selects every joint, like
+        None (callers that pass an array in both cases share one compiled specialisation).
 
     Rows are indexed, never sliced, so that the hot loop creates no array views.
     """
     for j in range(parent.shape[0]):
         if select is not None:
-            if select[j] != want:
+            if select.shape[0] > 0 and select[j] != want:
                 continue
         c = code[j]
         if c == RX or c == RY or c == RZ:

@@ -30,9 +30,11 @@ EPA_TOL = 1e-11
 EPA_MAX_VERTS = 400
 _ND = 6  # starting directions: 6 (axes), 14 (axes and corners) or 26 (and edges of a cube)
 _MAX_FACES = 4 * EPA_MAX_VERTS
+_TET_ABOVE = np.array([[0, 2, 1], [0, 1, 3], [1, 2, 3], [2, 0, 3]], dtype=np.int64)  # starting faces
+_TET_BELOW = np.array([[0, 1, 2], [0, 3, 1], [1, 3, 2], [2, 3, 0]], dtype=np.int64)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _set_face(f, i, j, k, V, F, FN, FO, alive):
     F[f, 0], F[f, 1], F[f, 2] = i, j, k
     e1x, e1y, e1z = V[j, 0] - V[i, 0], V[j, 1] - V[i, 1], V[j, 2] - V[i, 2]
@@ -57,7 +59,7 @@ def _set_face(f, i, j, k, V, F, FN, FO, alive):
     FO[f] = nx * cx + ny * cy + nz * cz
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _link_all(F, FA, alive, nf):
     """Face adjacency ``FA[f, e]`` (the face across edge ``e`` of ``f``) of every live face, by
     search (used once, for the starting tetrahedron)."""
@@ -75,7 +77,7 @@ def _link_all(F, FA, alive, nf):
                             FA[f, e] = g
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _add_point(nv, V, F, FN, FO, FA, alive, nf, eps, vis, edges, start, seen, vstart, vend):
     """Insert vertex ``nv`` (already stored in V) into the hull. Returns (new nf, ok).
 
@@ -260,16 +262,11 @@ def epa(pa, core_a, pb, core_b, wa, wb, normal):
             V[q, k] = T[order[q], k]
             VA[q, k] = TA[order[q], k]
             VB[q, k] = TB[order[q], k]
-    if sgn > 0.0:  # vertex 3 above face (0,1,2): use (0,2,1) winding
-        _set_face(0, 0, 2, 1, V, F, FN, FO, alive)
-        _set_face(1, 0, 1, 3, V, F, FN, FO, alive)
-        _set_face(2, 1, 2, 3, V, F, FN, FO, alive)
-        _set_face(3, 2, 0, 3, V, F, FN, FO, alive)
-    else:
-        _set_face(0, 0, 1, 2, V, F, FN, FO, alive)
-        _set_face(1, 0, 3, 1, V, F, FN, FO, alive)
-        _set_face(2, 1, 3, 2, V, F, FN, FO, alive)
-        _set_face(3, 2, 3, 0, V, F, FN, FO, alive)
+    # (faces from a table, not literal indices: numba compiles a callee once per combination of
+    # literal arguments)
+    tet = _TET_ABOVE if sgn > 0.0 else _TET_BELOW  # vertex 3 above face (0,1,2): (0,2,1) winding
+    for f in range(4):
+        _set_face(f, tet[f, 0], tet[f, 1], tet[f, 2], V, F, FN, FO, alive)
     nf = 4
     nv = 4
     _link_all(F, FA, alive, nf)
@@ -279,7 +276,9 @@ def epa(pa, core_a, pb, core_b, wa, wb, normal):
                 V[nv, k] = V[q, k]
                 VA[nv, k] = VA[q, k]
                 VB[nv, k] = VB[q, k]
-        nf, ok = _add_point(nv, V, F, FN, FO, FA, alive, nf, eps, vis, edges, -1, seen, vstart, vend)
+        # (int(...): values, not literals, so that both calls share one compiled _add_point)
+        nf, ok = _add_point(int(nv), V, F, FN, FO, FA, alive, int(nf), eps, vis, edges, int(-1),  # noqa: RUF046, UP018
+                            seen, vstart, vend)
         if ok:
             nv += 1
     gap = np.inf
@@ -311,7 +310,8 @@ def epa(pa, core_a, pb, core_b, wa, wb, normal):
         V[nv, 0], V[nv, 1], V[nv, 2] = wx, wy, wz
         VA[nv, 0], VA[nv, 1], VA[nv, 2] = ax, ay, az
         VB[nv, 0], VB[nv, 1], VB[nv, 2] = bx, by, bz
-        nf, ok = _add_point(nv, V, F, FN, FO, FA, alive, nf, eps, vis, edges, fbest, seen, vstart, vend)
+        nf, ok = _add_point(int(nv), V, F, FN, FO, FA, alive, int(nf), eps, vis, edges, int(fbest), seen, vstart,
+                            vend)
         if not ok:
             break
         nv += 1

@@ -297,8 +297,9 @@ def general_value_bounded(kind_a, pa, kind_b, pb, bound) -> float:
             r = newton_flat_caps(qa, qb)
             if r[0]:
                 return r[1]
-            return _value_general(kind_a, _as_tuple(pa), kind_b, _as_tuple(pb), True)
-    return _value_general(kind_a, _as_tuple(pa), kind_b, _as_tuple(pb))
+            return _value_general(kind_a, _as_tuple(pa), kind_b, _as_tuple(pb), bool(True))  # noqa: UP018
+    # (bool(...): one compiled specialisation, not one per literal or omitted flag)
+    return _value_general(kind_a, _as_tuple(pa), kind_b, _as_tuple(pb), bool(False))  # noqa: UP018
 
 
 @njit(cache=True, inline="always", error_model="numpy")

@@ -310,7 +310,8 @@ def newton_flat_caps(pa, pb):
             continue
         zx, zy, zz = p[5], p[8], p[11]
         g = 1.0 if zx * dx + zy * dy + zz * dz >= 0.0 else -1.0
-        r = newton_distance(pa, pb, g * zx, g * zy, g * zz, 0.0, False, 0.0, False)
+        # (bool(False), not False: a literal would compile newton_distance a second time)
+        r = newton_distance(pa, pb, g * zx, g * zy, g * zz, 0.0, bool(False), 0.0, bool(False))  # noqa: UP018
         if r[0]:
             return r
     return r

@@ -153,3 +153,13 @@ def test_fused_meshes_pass_equals_compute_collisions(checkers, name):
     got = in_collision_meshes(ch, Q)
     assert want.any() and not want.all()
     np.testing.assert_array_equal(got, want)
+
+
+def test_fused_meshes_pass_with_nothing_near(checkers):
+    """No configuration with a geometry pair for coal (panda's free configurations): all False."""
+    from elcaps.check.overlap import in_collision_meshes
+
+    ch = checkers("panda", "meshes")
+    Q = np.ascontiguousarray(ch.robot.random_configurations(200, seed=37))
+    free = np.ascontiguousarray(Q[~ch.overlapping_pairs(Q).any(axis=1)][:5])
+    assert len(free) and not in_collision_meshes(ch, free).any()

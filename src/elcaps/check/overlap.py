@@ -248,7 +248,9 @@ def in_collision_meshes(checker, Q: np.ndarray) -> np.ndarray:
     out = np.zeros(Q.shape[0], dtype=np.bool_)
     model, data, gm, gd = checker.robot.model, tier._data, tier._geom_model, tier._geom_data
     rows, cols = np.nonzero(near)
-    starts = np.flatnonzero(np.r_[True, rows[1:] != rows[:-1]]) if len(rows) else rows
+    if not len(rows):
+        return out
+    starts = np.flatnonzero(np.r_[True, rows[1:] != rows[:-1]])
     ends = np.r_[starts[1:], len(rows)]
     collide, update = pin.computeCollision, pin.updateGeometryPlacements
     for s, e in zip(starts.tolist(), ends.tolist(), strict=True):

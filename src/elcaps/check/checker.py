@@ -255,11 +255,12 @@ class Checker:
                     return hit
         Q, single = self.robot.check_configurations(q)
         Q = np.ascontiguousarray(Q)
-        out = self._shapes_in_collision(Q)
-        if self.exact_tier is not None and out.any():
-            hit = np.flatnonzero(out)
-            sub = np.ascontiguousarray(Q[hit])
-            out[hit] = self.exact_tier.in_collision(sub, self._flags(sub, 0.0))
+        if self.exact_tier is None:
+            out = self._shapes_in_collision(Q)
+        elif self.exact_tier.mode == "hulls":  # the shapes' filter and the hulls in one compiled pass
+            out = overlap.in_collision_hulls(self, Q)
+        else:  # one compiled pass picks the geometry pairs coal must decide
+            out = overlap.in_collision_meshes(self, Q)
         return bool(out[0]) if single else out
 
     def colliding_pairs(self, q: np.ndarray) -> np.ndarray:

@@ -120,6 +120,10 @@ def free_rejection_lines(result) -> list[str]:
         out.append(f"free rejection, {name}: {f.free_rejected} of {f.free_configs} configurations free on the "
                    f"meshes are called colliding by the shapes alone ({100 * f.free_rejection:.1f} %)"
                    + _by(f.free_rejection_pairs))
+        if f.always_overlapping:
+            out.append(f"  shapes overlapping in every configuration while the meshes never collide ({name}): "
+                       + ", ".join(f"{a}–{b} ({100 * r['overlap']:.0f} %)" for r in f.always_overlapping
+                                   for a, b in [r["pair"]]))
         if f.exact is not None:
             out.append(f"free rejection, {name} + exact tier ({f.exact}): {f.exact_free_rejected} of "
                        f"{f.free_configs} ({100 * f.exact_free_rejection:.1f} %)" + _by(f.exact_free_rejection_pairs)

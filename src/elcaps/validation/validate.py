@@ -107,6 +107,10 @@ class FitValidation:
         ``"hulls"``: samples where coal calls the meshes colliding and the hulls (which contain them)
         are apart by less than ``MESH_MARGIN`` (1e-5 m): coal's collision tolerance, not a miss;
         counted apart from :attr:`exact_false_negatives`.
+    always_overlapping : list[dict]
+        Active pairs whose shapes overlap in at least 99 % of the samples while their meshes never
+        collide (``{"pair": [a, b], "overlap": share}``): the fit's worst pairs for free rejection
+        (:func:`elcaps.validation.overlap_pairs.always_overlapping_pairs`).
     """
 
     name: str
@@ -133,6 +137,7 @@ class FitValidation:
     exact_free_rejection_pairs: list[dict[str, Any]] = field(default_factory=list)
     exact_seconds: float = 0.0
     exact_coal_tolerance: int = 0
+    always_overlapping: list[dict[str, Any]] = field(default_factory=list)
 
     # -- totals ----------------------------------------------------------------------------------
     @property
@@ -214,6 +219,7 @@ class FitValidation:
         out: dict[str, Any] = {
             "free_rejection": self.free_rejection,
             "free_rejection_pairs": list(self.free_rejection_pairs),
+            "always_overlapping_pairs": list(self.always_overlapping),
             "free_configurations": self.free_configs,
             "free_rejected": self.free_rejected,
             "exact": None if self.exact is None else {
@@ -615,13 +621,17 @@ def validate_models(
                 tier["exact_coal_tolerance"] = int(np.count_nonzero(gap < MESH_MARGIN))
         called_free = int(np.count_nonzero(off_rest & ~shape_hit.any(axis=1))) if shape_hit.shape[1] \
             else int(off_rest.sum())
+        share = shape_hit.mean(axis=0) if samples else np.zeros(len(pairs))
+        never = ~mesh_hit.any(axis=0) if samples else np.ones(len(pairs), dtype=bool)
+        always = [{"pair": list(pairs[i]), "overlap": float(share[i])}
+                  for i in np.argsort(-share, kind="stable") if share[i] >= 0.99 and never[i]]
         fits[name] = FitValidation(
             name=name, pairs=list(pairs), counts=counts, config_counts=config_counts,
             vertices_total=total, vertices_outside=outside, links_outside=links_outside,
             max_vertex_excess=excess, hull_gaps=hull_gaps, distance_violations=violations,
             mesh_gaps=mesh_gaps, seconds=secs, free_configs=n_free, free_rejected=n_rejected,
             free_rejection_pairs=rejecting, switched_off=off_result, switched_off_called_free=called_free,
-            accept_disabled=bool(accept_disabled), **tier,
+            accept_disabled=bool(accept_disabled), always_overlapping=always, **tier,
         )
     seconds["fits"] = float(sum(sum(f.seconds.values()) for f in fits.values()))
     seconds["total"] = time.perf_counter() - t_start + sum(fit_seconds.values())

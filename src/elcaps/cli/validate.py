@@ -152,6 +152,7 @@ def switched_off_lines(result) -> list[str]:
     if len(missed) > 8:
         out.append(f"  … {len(missed) - 8} more")
     every = sum(r["every_sample"] for r in design)
-    out.append(f"switched-off pairs in contact by design (parent–child, rigid, or colliding in every "
-               f"configuration; not a failure): {len(design)} collide ({every} in every configuration)")
+    out.append(f"switched-off pairs in contact by design (parent–child, rigid, at the robot's reference "
+               f"posture, or colliding in ≥ 99.9 % of configurations; not a failure): {len(design)} collide "
+               f"({every} in every configuration)")
     return out

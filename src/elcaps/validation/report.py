@@ -129,7 +129,8 @@ def switched_off_section(result: ValidationResult) -> list[str]:
             lines.append(f"{name}: the shapes call {f.switched_off_called_free} of these configurations free.")
         lines.append("")
     every = sum(r["every_sample"] for r in design)
-    lines += [f"In contact by design (direct parent–child, rigid, at the robot's reference posture, or colliding in ≥ 99.9 % of configurations; not a "
+    lines += [f"In contact by design (direct parent–child, rigid, at the robot's reference posture, or colliding "
+              f"in ≥ 99.9 % of configurations; not a "
               f"failure): {len(design)} pairs collide, {every} of them in every configuration.", ""]
     return lines
 

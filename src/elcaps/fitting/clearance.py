@@ -143,7 +143,8 @@ def _relative_poses(robot: Any, a: str, b: str, Q: np.ndarray,
 
 
 def _swept_separator(va: np.ndarray, vb: np.ndarray, rots: np.ndarray, ts: np.ndarray,
-                     origins: np.ndarray, step: float, slack: float, reach: float) -> tuple[float, np.ndarray, np.ndarray] | None:
+                     origins: np.ndarray, step: float, slack: float, reach: float
+                     ) -> tuple[float, np.ndarray, np.ndarray] | None:
     """Separate link A (fixed, hull vertices ``va`` (K, 3)) from link B swept through the
     relative placements (``rots`` (S, 3, 3), ``ts`` (S, 3)) of its hull vertices ``vb`` (L, 3);
     ``origins`` (S, J, 3) are the moving joints' origins in A's frame, ``step`` the grid step.

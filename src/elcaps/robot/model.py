@@ -364,7 +364,8 @@ def load_robot(
         coupled robot can reach (so no collision of the real robot is missed) plus some it cannot.
         True couples them: they have no coordinate of their own
         (``q_secondary = multiplier * q_primary + offset``), so ``nq`` counts only the primaries
-        (Panda: 8). If Pinocchio cannot build them (it needs every primary before its mimics in its depth-first joint order), they are loaded as independent
+        (Panda: 8). If Pinocchio cannot build them (it needs every primary before its mimics in
+        its depth-first joint order), they are loaded as independent
         joints and a ``MimicJointWarning`` names them. A ``fixed`` joint with a ``<mimic>`` (Talos's
         grippers in ``talos_reduced.urdf``) stays fixed, as the URDF declares, with a
         ``MimicJointWarning``. False: Pinocchio's ``mimic=False`` (mimic joints independent).

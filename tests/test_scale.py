@@ -204,3 +204,18 @@ def test_bad_options_raise():
     for kwargs in ({"workers": 0}, {"scheduler": ""}, {"resume": True}, {"workers": 2, "scheduler": "tcp://x:1"}):
         with pytest.raises(ElcapsError):
             run(ValidationJob("panda"), 10, 0, **kwargs)
+
+
+def test_cli_validate_sharded_matches_the_runner(capsys):
+    """``elcaps validate panda --shard-size N --json`` reports what :func:`elcaps.scale.run` computes."""
+    import json
+
+    from elcaps.cli.main import main
+    from elcaps.scale import ValidationJob
+    from elcaps.scale import run as run_shards
+
+    assert main(["validate", "panda", "--samples", "40", "--shard-size", "20", "--distance-samples", "0",
+                 "--json", "--no-progress"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    direct = run_shards(ValidationJob("panda", distances=False), 40, 0, shard_size=20, progress=False)
+    assert doc["fits"] == json.loads(json.dumps(direct.report["fits"])) and doc["shards"] == 2

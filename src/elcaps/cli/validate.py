@@ -47,13 +47,49 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="write validation.md, validation.json and PNG charts into DIR")
     p.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
     add_json_argument(p)
+    from .scale_args import add_scale_arguments
+
+    add_scale_arguments(p)
     p.set_defaults(func=run)
+
+
+def run_sharded(args: argparse.Namespace, options) -> int:
+    """``validate --workers N / --scheduler ADDRESS / --checkpoint DIR [--resume]``: the validation counts
+    (misses, false positives, free rejection, gap percentiles from the merged histogram) computed shard by
+    shard (:mod:`elcaps.scale`), bit-identical for any number of workers. Vertex enclosure and the
+    switched-off-pair audit are the single-process ``validate``'s (docs/scale.md). Without ``--model`` a known
+    robot's shipped model is validated (each worker would otherwise fit its own)."""
+    from ..scale import ValidationJob
+    from ..scale import run as run_shards
+
+    # --model FILE, or None: the shipped model of a known robot (fitted on each worker otherwise)
+    model = None if args.model in (None, "shipped") else args.model
+    job = ValidationJob(args.robot, model=model, distances=args.distance_samples > 0)
+    result = run_shards(job, args.samples, args.seed, progress=not args.no_progress, **options.kwargs())
+    doc = dict(result.report, shards=result.shards, computed=result.computed, resumed=result.resumed)
+    if args.json:
+        print_json(doc)
+        return 1 if any(f["false_negatives"] for f in doc["fits"].values()) else 0
+    for name, f in doc["fits"].items():
+        print(f"{doc['robot']}: {doc['samples']} configurations in {result.shards} shards "
+              f"({result.computed} computed, {result.resumed} resumed), fit {name}")
+        free = f["free_rejection"]
+        print(f"free rejection: {f['free_rejected']} of {f['free_configurations']} configurations free on the "
+              f"meshes" + (f" ({100 * free:.1f} %)" if free is not None else ""))
+        print(f"false negatives: {f['false_negatives']}, false positives: {f['false_positives']}"
+              + (f", gap median {1e3 * f['gap_median']:.2f} mm, p95 {1e3 * f['gap_p95']:.2f} mm"
+                 if "gap_median" in f else ""))
+    return 1 if any(f["false_negatives"] for f in doc["fits"].values()) else 0
 
 
 def run(args: argparse.Namespace) -> int:
     from ..body import BodyModel
     from ..validation.validate import validate
+    from .scale_args import scale_options
 
+    options = scale_options(args)
+    if options is not None:
+        return run_sharded(args, options)
     if args.report:
         check_output_dir(args.report, "--report")
     from ..robot.model import load_robot

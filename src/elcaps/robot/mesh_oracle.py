@@ -84,6 +84,10 @@ class MeshOracle:
         self._data = robot.model.createData()
         self._mesh_model = self._with_pairs(robot.collision_model.copy())
         self._mesh_data = pin.GeometryData(self._mesh_model)
+        # coal's GJK starts from the last call's result by default (enable_cached_gjk_guess), so a
+        # micrometre contact's verdict could depend on the order of the calls: start every call afresh
+        for request in self._mesh_data.collisionRequests:
+            request.enable_cached_gjk_guess = False
         self._hull_model: pin.GeometryModel | None = None
         self._hull_data: pin.GeometryData | None = None
         self._hull_data_tight: pin.GeometryData | None = None

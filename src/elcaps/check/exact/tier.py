@@ -109,6 +109,8 @@ class ExactTier:
         self._geom_model = model
         self._geometry_owner = np.repeat(np.arange(self.n_pairs), np.diff(self.pair_offsets))  # (GP,) link pair
         self._geom_data = pin.GeometryData(model)
+        for request in self._geom_data.collisionRequests:  # coal's verdict must not depend on the call history
+            request.enable_cached_gjk_guess = False
         self._data = self.robot.model.createData()
 
     @property

@@ -199,6 +199,7 @@ def test_in_collision_on_the_shipped_model(talos):
     body = BodyModel.load(shipped_model_path("talos"))
     checker = Checker(talos, body)
     q = talos.random_configurations(300, seed=21)
+    q = np.vstack([q, talos.reference_configuration("half_sitting")])  # random ones all collide; this is free
     d = checker.distances(q)
     hit = checker.in_collision(q)
     np.testing.assert_array_equal(hit, (d < 0).any(axis=1))

@@ -125,8 +125,8 @@ def _mutate_json(doc, rng: np.random.Generator):
     walk(doc, None, None)
     for _ in range(int(rng.integers(1, 4))):
         node, parent, key = nodes[int(rng.integers(len(nodes)))]
-        if parent is None:
-            continue
+        if parent is None or (isinstance(parent, list) and key >= len(parent)):
+            continue  # the root, or an element an earlier mutation deleted
         how = rng.integers(5)
         values = ["0.05", True, None, math.nan, math.inf, 1e300, -1.0, 0, [], {}, "panda_link1", [1, 2]]
         if how == 0:

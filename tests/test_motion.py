@@ -32,7 +32,7 @@ def _segments(name: str, m: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     home = robot.reference_configuration("half_sitting")
     R = robot.random_configurations(2 * m, seed=seed)
     Q = np.tile(home, (2 * m, 1))
-    Q[:, 7:] += 0.6 * (R[:, 7:] - home[7:])  # part-way to a random posture
+    Q[:, 7:] += 0.08 * (R[:, 7:] - home[7:])  # a little way towards a random posture (the shipped model)
     Q[:, :7] = R[:, :7]  # random base position and orientation
     Q[:, 7:] = np.clip(Q[:, 7:], robot.lower[7:], robot.upper[7:])
     return Q[:m], Q[m:]

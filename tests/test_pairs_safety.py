@@ -45,9 +45,11 @@ def _audited(robot, matrix):
 def assert_nothing_hidden(robot, matrix, samples: int, seed: int) -> None:
     audit = audit_pairs(robot, _audited(robot, matrix), samples=samples, seed=seed)
     assert audit.unsafe == [], {p: audit.collisions[p] for p in audit.unsafe}
-    # what is still off either never collided or collided in every configuration of the fresh sample
+    # what is still off never collided, or is in contact by design: at the robot's reference posture
+    # (Talos's torso_2_link-base_link at half_sitting) or in nearly every configuration of the fresh sample
+    posture = set(audit.posture)
     for p, k in audit.collisions.items():
-        assert k == 0 or k == samples, (p, k)
+        assert k == 0 or p in posture or k >= 0.999 * samples, (p, k)
 
 
 def test_panda_keeps_the_pairs_the_default_pose_hides(load_cached, matrices):

@@ -215,14 +215,27 @@ class Viewer:
         self.set_configuration(self.robot.reference_configuration(name))
 
     def random_free(self, seed: int | None = None, tries: int = 2000) -> bool:
-        """Show a random configuration in which no active pair collides; False if none was found."""
+        """Show a random configuration in which no active pair collides; False if none was found.
+
+        Uniform samples first; a humanoid is rarely free there, so then samples part-way from the
+        SRDF's reference postures (e.g. ``half_sitting``) towards uniform ones, ever closer to them.
+        """
         rng_seed = int(np.random.default_rng(seed).integers(2**31))
-        q = self.robot.random_configurations(tries, seed=rng_seed)
-        free = np.flatnonzero(~np.asarray(self.checker.in_collision(q)))
-        if not len(free):
-            return False
-        self.set_configuration(q[free[0]])
-        return True
+        uniform = self.robot.random_configurations(tries, seed=rng_seed)
+        candidates = [uniform]
+        lo, hi = self.robot.lower, self.robot.upper
+        bounded = np.isfinite(lo) & np.isfinite(hi)
+        for home in self.robot.reference_configurations().values():
+            for share in (0.5, 0.25, 0.1):
+                q = np.tile(home, (tries, 1))
+                q[:, bounded] += share * (uniform[:, bounded] - home[bounded])
+                candidates.append(q)
+        for q in candidates:
+            free = np.flatnonzero(~np.asarray(self.checker.in_collision(q)))
+            if len(free):
+                self.set_configuration(q[free[0]])
+                return True
+        return False
 
     def _sync_sliders(self) -> None:
         for name, slider in self._sliders.items():

@@ -245,13 +245,21 @@ def test_no_pairs(panda):
 
 @pytest.mark.parametrize("kinds", [("capsule",), ("capsule", "elliptical_capsule", "sphere")])
 def test_paper_method_agrees_away_from_contact(talos, kinds):
-    """The paper's decision equals the exact one where no pair is within 5 mm of contact."""
+    """Where no pair is within 5 mm of contact: on circular capsules the paper's decision equals the
+    exact one; with elliptical capsules and spheres it never calls a free configuration colliding, but
+    it can miss collisions (its critical points come from the projected axis: docs/narrowphase.md,
+    up to 25 mm deep; seed 19 has one 9.3 mm deep against an elliptical capsule)."""
     body = make_body(talos, kinds, scale=0.5)
     exact, paper = Checker(talos, body), Checker(talos, body, method="paper")
     q = talos.random_configurations(1500, seed=19)  # (default pairs may include always-near ones)
     clear = (np.abs(exact.distances(q)) > 0.005).all(axis=1)
     assert clear.sum() > 50
-    np.testing.assert_array_equal(paper.in_collision(q)[clear], exact.in_collision(q)[clear])
+    by_paper, by_exact = paper.in_collision(q)[clear], exact.in_collision(q)[clear]
+    if kinds == ("capsule",):
+        np.testing.assert_array_equal(by_paper, by_exact)
+    else:
+        assert not (by_paper & ~by_exact).any()  # no false collision
+        assert (by_paper == by_exact).mean() > 0.99
     np.testing.assert_array_equal(paper.distances(q), exact.distances(q))  # distances stay exact
 
 

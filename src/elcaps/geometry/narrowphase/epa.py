@@ -34,7 +34,7 @@ _TET_ABOVE = np.array([[0, 2, 1], [0, 1, 3], [1, 2, 3], [2, 0, 3]], dtype=np.int
 _TET_BELOW = np.array([[0, 1, 2], [0, 3, 1], [1, 3, 2], [2, 3, 0]], dtype=np.int64)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")  # (hot: once per new face; two call sites)
 def _set_face(f, i, j, k, V, F, FN, FO, alive):
     F[f, 0], F[f, 1], F[f, 2] = i, j, k
     e1x, e1y, e1z = V[j, 0] - V[i, 0], V[j, 1] - V[i, 1], V[j, 2] - V[i, 2]
@@ -77,7 +77,7 @@ def _link_all(F, FA, alive, nf):
                             FA[f, e] = g
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")  # (hot: once per EPA iteration)
 def _add_point(nv, V, F, FN, FO, FA, alive, nf, eps, vis, edges, start, seen, vstart, vend):
     """Insert vertex ``nv`` (already stored in V) into the hull. Returns (new nf, ok).
 

@@ -77,7 +77,7 @@ def triangle_closest(ax, ay, az, bx, by, bz, cx, cy, cz):
     return 1.0 - v - w, v, w
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")  # (hot: once per GJK iteration)
 def _reduce(n, W, WA, WB, lam):
     """Closest point of the simplex W[:n] to the origin; compacts the simplex in place.
 
@@ -151,7 +151,7 @@ def _reduce(n, W, WA, WB, lam):
     return _compact(4, W, WA, WB, lam)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")  # (hot: once per GJK iteration)
 def _compact(n, W, WA, WB, lam):
     m = 0
     for q in range(n):

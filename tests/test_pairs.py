@@ -23,6 +23,7 @@ from elcaps.robot.structure import (
     all_pairs,
     default_configuration,
     default_pairs,
+    direct_adjacent_pairs,
     ordered_pair,
     rigid_pairs,
 )
@@ -132,10 +133,20 @@ def test_default_pairs_with_fixture_srdf(data_dir, fixture_robot, tmp_path):
     srdf = write_srdf(tmp_path / "tree.srdf", "pairs_tree", disabled)
     with pytest.warns(SRDFNameWarning, match="imu"):  # a link the URDF does not have: said once, at load
         with_srdf = load_robot(data_dir / "pairs_tree.urdf", srdf=srdf)
-    # the SRDF leaves adjacent pairs on: they are off anyway (an adjacent pair's meshes touch)
-    off = {("torso", "head"), ("slider", "left_arm")} | set(rigid_pairs(robot)) | set(adjacent_pairs(robot))
+    # an SRDF written by elcaps lists every pair its matrix switched off: only those and the direct
+    # parent-child pairs are off (through-gap adjacent and rigid pairs it does not list stay on)
+    off = {("torso", "head"), ("slider", "left_arm")} | set(direct_adjacent_pairs(robot))
     assert default_pairs(with_srdf) == [p for p in all_pairs(robot) if p not in off]
-    assert set(default_pairs(with_srdf)) == pinocchio_link_pairs(with_srdf, srdf) - set(adjacent_pairs(robot))
+    direct = set(direct_adjacent_pairs(robot))
+    # Pinocchio's addAllCollisionPairs skips same-joint (rigid) pairs; elcaps checks those the SRDF keeps on
+    assert set(default_pairs(with_srdf)) - (pinocchio_link_pairs(with_srdf, srdf) - direct) <= set(rigid_pairs(robot))
+    # the same pairs written by hand (no elcaps mark): MoveIt's structural rules apply on top
+    hand = tmp_path / "hand.srdf"
+    hand.write_text(srdf.read_text().replace("written by elcaps", "written by hand"))
+    with pytest.warns(SRDFNameWarning):
+        by_hand = load_robot(data_dir / "pairs_tree.urdf", srdf=hand)
+    off |= set(rigid_pairs(robot)) | set(adjacent_pairs(robot))
+    assert default_pairs(by_hand) == [p for p in all_pairs(robot) if p not in off]
 
 
 def test_default_pairs_of_paper_humanoid_contain_table_one(load_cached):

@@ -79,10 +79,23 @@ def _root(srdf_path: str | os.PathLike) -> ET.Element:
         raise MalformedSRDFError(str(path), f"{type(exc).__name__}: {exc}") from None
 
 
+ELCAPS_MARK = "written by elcaps: disabled link pairs with their reasons"
+
+
+def written_by_elcaps(srdf_path: str | os.PathLike) -> bool:
+    """Whether an SRDF was written by :func:`write_srdf` (``elcaps pairs --srdf-out``): then it lists
+    every pair its matrix switched off, adjacent ones included, and nothing else is off."""
+    try:
+        with open(srdf_path, encoding="utf-8", errors="replace") as f:
+            return ELCAPS_MARK in f.read(512)
+    except OSError:
+        return False
+
+
 def srdf_text(robot_name: str, disabled: Mapping[tuple[str, str], str]) -> str:
     """The SRDF document (a string) with one ``<disable_collisions>`` per entry of ``disabled``."""
     lines = ['<?xml version="1.0" encoding="utf-8"?>',
-             "<!-- written by elcaps: disabled link pairs with their reasons -->",
+             f"<!-- {ELCAPS_MARK} -->",
              f"<robot name={quoteattr(str(robot_name))}>"]
     for pair, reason in disabled.items():
         if len(pair) != 2 or not all(isinstance(x, str) and x for x in pair):

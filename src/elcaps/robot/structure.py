@@ -23,6 +23,7 @@ from .srdf import (
     read_disabled_pairs,
     read_group_state_joints,
     warn_if_unsafe,
+    written_by_elcaps,
 )
 
 if TYPE_CHECKING:
@@ -196,6 +197,9 @@ def default_pairs(robot: Robot, accept_srdf: bool | None = None) -> list[Pair]:
     - every robot: all pairs minus the ``Adjacent`` and the rigid (same-joint) ones (the paper's
       humanoid too: its Table I likely pairs, ``robots/paper_humanoid/pairs.json``, are what the
       paper's case study checks, ``elcaps.paper``; they leave out pairs whose meshes collide);
+    - an SRDF written by elcaps (``elcaps pairs --srdf-out``): exactly its active pairs (all pairs minus
+      the direct parent–child ones and those it lists), so ``pairs --srdf-out F`` then ``check --srdf F``
+      checks what the generated matrix keeps active;
     - a robot with an SRDF: minus its ``<disable_collisions>`` too, **except** the pairs that the
       shipped audit table (:data:`KNOWN_UNSAFE_SRDF`) saw collide on the meshes: those stay active
       (whichever rule would switch them off; an :class:`UnsafeSRDFWarning` says so once), unless
@@ -218,6 +222,10 @@ def default_pairs(robot: Robot, accept_srdf: bool | None = None) -> list[Pair]:
     if accept_srdf is None:
         accept_srdf = bool(getattr(robot, "accept_srdf", False))
     off = set(rigid_pairs(robot)) | set(adjacent_pairs(robot))
+    if robot.srdf_path is not None and written_by_elcaps(robot.srdf_path):
+        # elcaps' own matrix (`elcaps pairs --srdf-out`): it lists every pair it switched off, and keeps
+        # active the through-gap and rigid pairs whose meshes collide, so only its list is off
+        off = set(direct_adjacent_pairs(robot))
     if robot.srdf_path is not None:
         off |= set(srdf_disabled_pairs(robot))
         if not accept_srdf:

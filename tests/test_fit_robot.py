@@ -290,3 +290,15 @@ def test_cli_fit_refine(tmp_path, capsys):
         main(["fit", "panda", "-o", str(out), "--refine", "-1"])
     assert exc.value.code == 2
     assert "refine" in capsys.readouterr().err
+
+
+def test_fit_survives_coal_refusing_a_swept_hull():
+    """romeo_small: coal's hull builder refuses a swept point set ("Too many neighbors"); the fit goes
+    on without that separator (it crashed the fit before) and still encloses every vertex."""
+    from elcaps.robot.files import example_robot_data_robots
+    from elcaps.robot.model import load_robot
+
+    robot = load_robot(example_robot_data_robots() / "romeo_description/urdf/romeo_small.urdf")
+    body = fit(robot)
+    for link in robot.links:
+        assert bool(np.all(union_contains(body.shapes_of(link), robot.vertices(link)))), link

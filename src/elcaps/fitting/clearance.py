@@ -166,7 +166,10 @@ def _swept_separator(va: np.ndarray, vb: np.ndarray, rots: np.ndarray, ts: np.nd
         return None
     res = coal.DistanceResult()
     ident = coal.Transform3s()
-    gap = coal.distance(_convex(va), ident, _convex(swept), ident, coal.DistanceRequest(), res)
+    try:
+        gap = coal.distance(_convex(va), ident, _convex(swept), ident, coal.DistanceRequest(), res)
+    except RuntimeError:  # coal's hull builder refuses some point sets ("Too many neighbors", romeo)
+        return None  # no separator: the pair is fitted without one (only an optimisation is lost)
     if not (2.0 * (slack + pad) < gap < reach):
         return None
     pa, pb = np.array(res.getNearestPoint1()), np.array(res.getNearestPoint2())
@@ -244,7 +247,10 @@ def _middle_separator(robot: Any, a: str, b: str, joints: Sequence[int], verts: 
     pad = max(pads)
     res = coal.DistanceResult()
     ident = coal.Transform3s()
-    gap = coal.distance(_convex(hulls[a]), ident, _convex(hulls[b]), ident, coal.DistanceRequest(), res)
+    try:
+        gap = coal.distance(_convex(hulls[a]), ident, _convex(hulls[b]), ident, coal.DistanceRequest(), res)
+    except RuntimeError:  # coal's hull builder refuses some point sets ("Too many neighbors", romeo)
+        return None
     if not (2.0 * (slack + pad) < gap < reach):
         return None
     pa, pb = np.array(res.getNearestPoint1()), np.array(res.getNearestPoint2())

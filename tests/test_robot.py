@@ -212,3 +212,10 @@ def test_unknown_reference_configuration_names_the_known_ones(load_cached):
     assert "half_sitting" in robot.reference_configurations()
     with pytest.raises(InvalidValueError, match="half_sitting"):
         robot.reference_configuration("no_such_posture")
+
+
+def test_repr_is_one_line(load_cached):
+    """``repr(robot)``: name, nq, links, pairs, the SRDF — not Pinocchio's model dump."""
+    text = repr(load_cached("talos"))
+    assert "\n" not in text and len(text) < 120
+    assert text == "Robot('talos', nq=39, 52 links, 1326 link pairs, talos.srdf)"

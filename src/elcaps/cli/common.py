@@ -341,6 +341,13 @@ def add_json_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 
 
+def srdf_hint(robot: Robot, args: argparse.Namespace) -> None:
+    """One line on stderr for a robot without an SRDF: how to generate its pair list."""
+    if robot.srdf_path is None and getattr(args, "srdf", None) is None and not getattr(args, "json", False):
+        print(f"hint: {robot.name} has no SRDF; write one with 'elcaps pairs {args.robot} --srdf-out "
+              f"{robot.name}.srdf' and pass it with --srdf", file=sys.stderr)
+
+
 def load_robot_from_args(args: argparse.Namespace):
     from ..robot.model import load_robot
 

@@ -18,6 +18,7 @@ from .common import (
     non_negative_int,
     positive_int,
     print_json,
+    srdf_hint,
 )
 
 if TYPE_CHECKING:
@@ -75,6 +76,7 @@ def run(args: argparse.Namespace) -> int:
 
     output = check_output_file(args.output, "--output")  # before a fit that may take minutes
     robot = load_robot_from_args(args)
+    srdf_hint(robot, args)
     extra = {} if args.refine_samples is None else {"refine_samples": args.refine_samples}
     body = fit(robot, shapes=args.shapes, margin=args.margin, max_overshoot=args.max_overshoot,
                max_shapes=args.max_shapes, keep_clear=None if args.keep_clear == "none" else "reference",

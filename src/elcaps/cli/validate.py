@@ -95,6 +95,9 @@ def run(args: argparse.Namespace) -> int:
     from ..robot.model import load_robot
 
     robot = load_robot(args.robot, package_dirs=args.package_dir, srdf=args.srdf, accept_srdf=args.accept_srdf)
+    from .common import srdf_hint
+
+    srdf_hint(robot, args)
     body = BodyModel.load(model_file(args.model, robot), robot_links=robot.links) if args.model else None
     result = validate(robot, body, samples=args.samples, seed=args.seed, distance_samples=args.distance_samples,
                       mesh_distance_samples=args.mesh_distance_samples, capsule=not args.no_capsule,

@@ -89,6 +89,12 @@ class Robot:
         self._unit_slices = [sl for _, _, sl in groups]
 
     # -- geometry ------------------------------------------------------------------------------
+    def __repr__(self) -> str:
+        """One line: name, nq, links with collision geometry, candidate link pairs, the SRDF."""
+        n = len(self.links)
+        srdf = self.srdf_path.name if self.srdf_path is not None else "no SRDF"
+        return f"Robot({self.name!r}, nq={self.nq}, {n} links, {n * (n - 1) // 2} link pairs, {srdf})"
+
     def vertices(self, link: str) -> np.ndarray:
         """(K, 3) collision vertices of ``link`` in the link's frame (read-only)."""
         self._check_link(link)

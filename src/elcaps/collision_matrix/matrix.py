@@ -74,6 +74,8 @@ class PairMatrix:
         Active pairs a MoveIt rule would have switched off, with why they were kept.
     warnings : list[str]
         E.g. :data:`SHAPES_WARNING` for the shapes oracle.
+    source_srdf : str | None
+        The robot's SRDF when the matrix was generated; :meth:`write_srdf` carries its postures over.
     """
 
     robot: str
@@ -90,6 +92,7 @@ class PairMatrix:
     moveit_default: bool = False
     kept: dict[Pair, str] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    source_srdf: str | None = None
 
     @property
     def n_pairs(self) -> int:
@@ -111,10 +114,12 @@ class PairMatrix:
                 "free_upper95": upper_bound(n - k, n)}
 
     def write_srdf(self, path: str, robot_name: str | None = None):
-        """Write the disabled pairs as an SRDF (see :func:`elcaps.robot.srdf.write_srdf`)."""
-        from ..robot.srdf import write_srdf
+        """Write the disabled pairs as an SRDF (see :func:`elcaps.robot.srdf.write_srdf`), with the
+        robot's own SRDF postures (``<group>`` / ``<group_state>``) carried over: they decide which
+        pairs touch by design when the written file is loaded in place of the original."""
+        from ..robot.srdf import postures_xml, write_srdf
 
-        return write_srdf(path, robot_name or self.robot, self.disabled)
+        return write_srdf(path, robot_name or self.robot, self.disabled, postures_xml(self.source_srdf))
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary: counts, the active list, the disabled list with reasons and evidence."""
@@ -273,6 +278,7 @@ def generate_pairs(
         oracle=oracle, always_fraction=float(always_fraction), drop_never=bool(drop_never),
         moveit_default=bool(moveit_default), kept={p: kept[p] for p in pairs if p in kept},
         warnings=[SHAPES_WARNING] if oracle == "shapes" else [],
+        source_srdf=str(robot.srdf_path) if robot.srdf_path is not None else None,
     )
 
 

@@ -6,7 +6,7 @@ import hashlib
 import os
 import warnings
 import xml.etree.ElementTree as ET
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 from xml.sax.saxutils import quoteattr
@@ -92,8 +92,24 @@ def written_by_elcaps(srdf_path: str | os.PathLike) -> bool:
         return False
 
 
-def srdf_text(robot_name: str, disabled: Mapping[tuple[str, str], str]) -> str:
-    """The SRDF document (a string) with one ``<disable_collisions>`` per entry of ``disabled``."""
+def postures_xml(srdf_path: str | os.PathLike | None) -> list[str]:
+    """The ``<group>`` and ``<group_state>`` elements of an SRDF, as XML strings ([] without one).
+
+    A generated SRDF carries them over, so the robot's reference postures (Talos's ``half_sitting``)
+    stay known when it is loaded instead of the original (they decide contact by design).
+    """
+    if srdf_path is None:
+        return []
+    try:
+        root = ET.parse(srdf_path).getroot()
+    except (OSError, ET.ParseError):
+        return []
+    return ["  " + ET.tostring(el, encoding="unicode").strip() for el in root if el.tag in ("group", "group_state")]
+
+
+def srdf_text(robot_name: str, disabled: Mapping[tuple[str, str], str], extra: Sequence[str] = ()) -> str:
+    """The SRDF document (a string) with one ``<disable_collisions>`` per entry of ``disabled``;
+    ``extra``: further elements, as XML strings (e.g. :func:`postures_xml`)."""
     lines = ['<?xml version="1.0" encoding="utf-8"?>',
              f"<!-- {ELCAPS_MARK} -->",
              f"<robot name={quoteattr(str(robot_name))}>"]
@@ -103,11 +119,13 @@ def srdf_text(robot_name: str, disabled: Mapping[tuple[str, str], str]) -> str:
         a, b = pair
         lines.append(f"  <disable_collisions link1={quoteattr(a)} link2={quoteattr(b)} "
                      f"reason={quoteattr(str(reason))}/>")
+    lines.extend(extra)
     lines.append("</robot>")
     return "\n".join(lines) + "\n"
 
 
-def write_srdf(path: str | os.PathLike, robot_name: str, disabled: Mapping[tuple[str, str], str]) -> Path:
+def write_srdf(path: str | os.PathLike, robot_name: str, disabled: Mapping[tuple[str, str], str],
+               extra: Sequence[str] = ()) -> Path:
     """Write an SRDF with ``<disable_collisions link1= link2= reason=>`` for every disabled pair.
 
     The file is written atomically (a temporary file in the same folder, then ``os.replace``).
@@ -123,7 +141,7 @@ def write_srdf(path: str | os.PathLike, robot_name: str, disabled: Mapping[tuple
     -------
     Path : the path written.
     """
-    text = srdf_text(robot_name, disabled)
+    text = srdf_text(robot_name, disabled, extra)
     path = Path(path)
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():

@@ -247,3 +247,22 @@ def test_cli_audit_names_talos_srdf_pairs(capsys):
               ("gripper_left_motor_double_link", "gripper_left_fingertip_1_link"),
               ("gripper_right_motor_double_link", "gripper_right_fingertip_1_link")]:
         assert p in unsafe
+
+
+def test_generated_srdf_keeps_the_robots_postures(load_cached, tmp_path):
+    """``pairs --srdf-out`` carries the SRDF's group states over: loaded in place of the original, the
+    file keeps ``half_sitting``, so the pairs in contact there (by design) stay off, and ``default_pairs``
+    is exactly the generated active list."""
+    import elcaps
+    from elcaps.robot.structure import default_pairs
+
+    talos = load_cached("talos")
+    matrix = generate_pairs(talos, samples=30, seed=3, progress=False)
+    out = tmp_path / "talos.srdf"
+    matrix.write_srdf(str(out))
+    again = elcaps.load_robot("talos", srdf=out)
+    assert list(again.reference_configurations()) == ["half_sitting"]
+    np.testing.assert_array_equal(again.reference_configuration("half_sitting"),
+                                  talos.reference_configuration("half_sitting"))
+    assert set(default_pairs(again)) == set(matrix.active)
+    assert ("torso_2_link", "base_link") in matrix.disabled

@@ -269,6 +269,21 @@ def _middle_separator(robot: Any, a: str, b: str, joints: Sequence[int], verts: 
     return out
 
 
+def sweep_grids(robot: Any, pairs: Sequence[tuple[str, str]], max_joints: int = SWEEP_JOINTS
+                ) -> dict[tuple[str, str], tuple[np.ndarray, dict[str, np.ndarray]]]:
+    """The pairs :func:`swept_separators` can separate, with their joint grids and no half-spaces yet:
+    ``(a, b) -> (Q (S, nq), {})``. Cheap (no hull, no coal): the fitter checks which of these pairs'
+    shapes touch on their grid, and sweeps only those."""
+    out: dict[tuple[str, str], tuple[np.ndarray, dict[str, np.ndarray]]] = {}
+    for a, b in pairs:
+        joints = path_joints(robot, a, b)
+        if 1 <= len(joints) <= max_joints:
+            grid = _joint_grid(robot, joints)
+            if grid is not None:
+                out[(a, b)] = (grid[0], {})
+    return out
+
+
 def swept_separators(robot: Any, pairs: Sequence[tuple[str, str]], slack: float = SLACK,
                      reach: float = SWEEP_REACH,
                      max_joints: int = SWEEP_JOINTS) -> dict[tuple[str, str], tuple[np.ndarray, dict[str, np.ndarray]]]:

@@ -16,7 +16,13 @@ from ..body import BodyModel, LinkShape
 from ..errors import InvalidValueError, UnknownLinkError
 from ..geometry.shapes import Shape, shape_from_dict
 from ..robot.structure import default_pairs
-from .clearance import clearance_planes, overlapping_separated, reference_configurations, swept_separators
+from .clearance import (
+    clearance_planes,
+    overlapping_separated,
+    reference_configurations,
+    sweep_grids,
+    swept_separators,
+)
 from .multi import MAX_SHAPES, certify_union, fit_link_shapes
 from .refine import REFERENCE_WEIGHT, merge_raw, reduce_planes, sampled_planes
 from .refine import SAMPLES as REFINE_SAMPLES
@@ -192,7 +198,11 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
     active = _check_pairs(robot, pairs) if pairs is not None else default_pairs(robot)
     configurations = _keep_clear_configurations(robot, keep_clear)
     planes = clearance_planes(robot, active, configurations) if configurations else {}
-    separators = swept_separators(robot, active) if separate else {}
+    # the pairs a swept separator could serve, with their joint grids; separators themselves (hulls
+    # swept over the grid, coal) are computed only for the pairs whose shapes touch on their grid
+    grids = sweep_grids(robot, active) if separate else {}
+    separators: dict[tuple[str, str], tuple[np.ndarray, dict[str, np.ndarray]]] = {}
+    swept: set[tuple[str, str]] = set()
 
     links = list(robot.links)
     bar: Any = None
@@ -221,8 +231,11 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
         # pairs moved by one or two joints whose shapes touch although their swept hulls are
         # apart: give both links the separator that holds in every configuration, refit them
         for _ in range(SEPARATE_ROUNDS):
-            new = [p for p in overlapping_separated(robot, _body(robot, links, results, active), separators)
-                   if p not in used]
+            touching = [p for p in overlapping_separated(robot, _body(robot, links, results, active), grids)
+                        if p not in used]
+            separators.update(swept_separators(robot, [p for p in touching if p not in swept]))
+            swept.update(touching)
+            new = [p for p in touching if p in separators]
             if not new:
                 return
             used.update(new)

@@ -29,10 +29,7 @@ KERNEL_FILES = {
 
 #: Modules over MAX_LINES that still wait for their split (each a measured line count; see the CHANGELOG).
 PENDING_SPLIT = {
-    "elcaps/validation/validate.py": "validation engine + result type + mesh oracles",
     "elcaps/robot/model.py": "Robot + load_robot",
-    "elcaps/tools/bench.py": "benchmark + MuJoCo model building",
-    "elcaps/robot/kinematics.py": "the Python compile step + its numba kernels (grew with mimic joints)",
     "elcaps/check/checker.py": "Checker front + distance_jacobian / motion delegation (grew past 400 in 8ff9233)",
 }
 

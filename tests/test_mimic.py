@@ -12,7 +12,8 @@ import pytest
 import elcaps
 from elcaps.body import BodyModel
 from elcaps.robot.files import example_robot_data_share, shipped_model_path
-from elcaps.robot.kinematics import MIMIC_REVOLUTE, compile_kinematics, se3_to_flat
+from elcaps.robot.fk_kernels import MIMIC_REVOLUTE, se3_to_flat
+from elcaps.robot.kinematics import compile_kinematics
 from elcaps.robot.model import MimicJointWarning, load_robot
 
 ROBOTS = example_robot_data_share() / "example-robot-data" / "robots"

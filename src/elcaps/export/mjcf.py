@@ -24,13 +24,8 @@ from .._io import atomic_write_text
 from ..body import BodyModel
 from ..errors import InvalidValueError
 from ..geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere
-from ..robot.kinematics import (
-    FREE_FLYER,
-    PRISMATIC_UNALIGNED,
-    REVOLUTE_UNBOUNDED_UNALIGNED,
-    RUBX,
-    compile_kinematics,
-)
+from ..robot.fk_kernels import FREE_FLYER, PRISMATIC_UNALIGNED, REVOLUTE_UNBOUNDED_UNALIGNED, RUBX
+from ..robot.kinematics import compile_kinematics
 from .tessellation import DEFAULT_SUBDIVISIONS, enclosing_mesh
 
 if TYPE_CHECKING:

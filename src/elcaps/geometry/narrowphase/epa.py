@@ -15,6 +15,8 @@ the polytope is in, so an uncertified result can only overstate a penetration, n
 or turn it into a separation.
 Faces with negative offsets (origin outside the starting polytope) are expanded first, so the
 result stays correct when GJK's simplex is not a usable start.
+:func:`epa_depth` is generic over the support mapping (as :mod:`.gjk`): :func:`epa` runs it on two
+packed shapes, the exact tier (:mod:`elcaps.check.exact.kernels`) on two posed convex hulls.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .support import shape_scale, support
+from .support import ShapeData, shape_scale, support_of
 
 EPA_TOL = 1e-11
 EPA_MAX_VERTS = 400
@@ -172,11 +174,22 @@ def _add_point(nv, V, F, FN, FO, FA, alive, nf, eps, vis, edges, start, seen, vs
 
 @njit(cache=True, error_model="numpy")
 def epa(pa, core_a, pb, core_b, wa, wb, normal):
-    """Penetration depth of A (16,) into B (16,) (their cores if ``core_*``).
+    """Penetration depth of A (16,) into B (16,) (their cores if ``core_*``): :func:`epa_depth` on
+    the shapes' supports. Same outputs."""
+    scale = shape_scale(pa, core_a) + shape_scale(pb, core_b)
+    return epa_depth(ShapeData(pa, core_a), ShapeData(pb, core_b), scale, wa, wb, normal)
 
+
+@njit(cache=True, error_model="numpy")
+def epa_depth(da, db, scale, wa, wb, normal):
+    """Penetration depth of the intersecting sets described by ``da`` and ``db``
+    (:func:`elcaps.geometry.narrowphase.support.support_of`, as :func:`.gjk.gjk_distance`).
+
+    ``scale`` is a length bounding both sets (it sets the visibility tolerance 1e-13 ``scale``).
     Writes witness points ``wa``, ``wb`` (3,) and the unit ``normal`` (3,) (the direction of the
     smallest translation of B that separates, i.e. d(signed distance)/d(translation of B)).
-    Returns ``(depth, gap, vertices)``: depth ≥ 0 (lower bound), gap = upper - lower bound.
+    Returns ``(depth, gap, vertices)``: depth (lower bound; when uncertified the upper bound), gap =
+    upper - lower bound.
     """
     V = np.empty((EPA_MAX_VERTS, 3))
     VA = np.empty((EPA_MAX_VERTS, 3))
@@ -191,8 +204,9 @@ def epa(pa, core_a, pb, core_b, wa, wb, normal):
     FA = np.empty((_MAX_FACES, 3), dtype=np.int64)
     vstart = np.full(EPA_MAX_VERTS, -1, dtype=np.int64)
     vend = np.full(EPA_MAX_VERTS, -1, dtype=np.int64)
-    scale = shape_scale(pa, core_a) + shape_scale(pb, core_b)
     eps = 1e-13 * scale
+    ha = -1
+    hb = -1
     # starting directions: the _ND axis / corner / edge directions of a cube
     nd = 0
     D = np.empty((_ND, 3))
@@ -207,8 +221,8 @@ def epa(pa, core_a, pb, core_b, wa, wb, normal):
                 nd += 1
     for q in range(_ND):
         mx, my, mz = D[q, 0], D[q, 1], D[q, 2]
-        ax, ay, az = support(pa, core_a, mx, my, mz)
-        bx, by, bz = support(pb, core_b, -mx, -my, -mz)
+        ax, ay, az, ha = support_of(da, mx, my, mz, ha)
+        bx, by, bz, hb = support_of(db, -mx, -my, -mz, hb)
         V[q, 0], V[q, 1], V[q, 2] = ax - bx, ay - by, az - bz
         VA[q, 0], VA[q, 1], VA[q, 2] = ax, ay, az
         VB[q, 0], VB[q, 1], VB[q, 2] = bx, by, bz
@@ -296,8 +310,8 @@ def epa(pa, core_a, pb, core_b, wa, wb, normal):
                 omin = FO[f]
                 fbest = f
         mx, my, mz = FN[fbest, 0], FN[fbest, 1], FN[fbest, 2]
-        ax, ay, az = support(pa, core_a, mx, my, mz)
-        bx, by, bz = support(pb, core_b, -mx, -my, -mz)
+        ax, ay, az, ha = support_of(da, mx, my, mz, ha)
+        bx, by, bz, hb = support_of(db, -mx, -my, -mz, hb)
         wx, wy, wz = ax - bx, ay - by, az - bz
         hw = mx * wx + my * wy + mz * wz
         if hw < ub:

@@ -9,6 +9,13 @@ iterations. ``|v| ≤`` :data:`INTERSECT_TOL` (1e-12 m) or a tetrahedron contain
 the two sets intersect; the caller then runs EPA. Witness points are the barycentric combinations
 of the simplex's support points, so ``|wa - wb| = |v|`` exactly and both lie within the duality gap
 of their surfaces.
+
+The loops are generic over the support mapping: :func:`gjk_distance` and :func:`gjk_within` take,
+per set, its ``data`` (a registered ``NamedTuple``) and call
+:func:`elcaps.geometry.narrowphase.support.support_of`, resolved at compile time on its class. The
+packed shapes pass :class:`~elcaps.geometry.narrowphase.support.ShapeData` (:func:`gjk`,
+:func:`gjk_overlap`); the exact tier its posed convex hulls
+(:class:`elcaps.check.exact.kernels.HullData`).
 """
 
 from __future__ import annotations
@@ -18,7 +25,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .support import support
+from .support import ShapeData, support_of
 
 GJK_TOL = 1e-11
 GJK_MAX_ITER = 256
@@ -170,23 +177,21 @@ def _compact(n, W, WA, WB, lam):
 
 
 @njit(cache=True, error_model="numpy")
-def gjk(pa, core_a, pb, core_b, wa, wb):
-    """Distance between shape A (16,) and shape B (16,) (their cores if ``core_*``).
+def gjk_distance(da, db, dx, dy, dz, wa, wb):
+    """Distance between the sets described by ``da`` and ``db`` (:func:`support_of`).
 
-    Writes the witness points into ``wa`` (3,) and ``wb`` (3,). Returns ``(intersecting, distance,
-    iterations)``; when ``intersecting`` the distance is 0 and the witnesses are meaningless.
+    ``d`` is the first search direction (any vector; B's centre minus A's is good). Writes the witness
+    points into ``wa`` (3,) and ``wb`` (3,). Returns ``(intersecting, distance, iterations)``; when
+    ``intersecting`` the distance is 0 and the witnesses are meaningless.
     """
     W = np.empty((4, 3))
     WA = np.empty((4, 3))
     WB = np.empty((4, 3))
     lam = np.zeros(4)
-    dx = pb[0] - pa[0]
-    dy = pb[1] - pa[1]
-    dz = pb[2] - pa[2]
     if dx * dx + dy * dy + dz * dz == 0.0:
         dx = 1.0
-    ax, ay, az = support(pa, core_a, dx, dy, dz)
-    bx, by, bz = support(pb, core_b, -dx, -dy, -dz)
+    ax, ay, az, ha = support_of(da, dx, dy, dz, -1)
+    bx, by, bz, hb = support_of(db, -dx, -dy, -dz, -1)
     W[0, 0], W[0, 1], W[0, 2] = ax - bx, ay - by, az - bz
     WA[0, 0], WA[0, 1], WA[0, 2] = ax, ay, az
     WB[0, 0], WB[0, 1], WB[0, 2] = bx, by, bz
@@ -202,8 +207,8 @@ def gjk(pa, core_a, pb, core_b, wa, wb):
         vv = vx * vx + vy * vy + vz * vz
         if vv <= INTERSECT_TOL * INTERSECT_TOL:
             return True, 0.0, it
-        ax, ay, az = support(pa, core_a, -vx, -vy, -vz)
-        bx, by, bz = support(pb, core_b, vx, vy, vz)
+        ax, ay, az, ha = support_of(da, -vx, -vy, -vz, ha)
+        bx, by, bz, hb = support_of(db, vx, vy, vz, hb)
         wx, wy, wz = ax - bx, ay - by, az - bz
         vw = vx * wx + vy * wy + vz * wz
         if vv - vw <= GJK_TOL * math.sqrt(vv):
@@ -237,7 +242,6 @@ def gjk(pa, core_a, pb, core_b, wa, wb):
             wa[0], wa[1], wa[2] = pax, pay, paz
             wb[0], wb[1], wb[2] = pbx, pby, pbz
         if nv >= best * (1.0 - 1e-15):
-            best = min(best, nv)
             break
         best = nv
     ex = wa[0] - wb[0]
@@ -249,26 +253,32 @@ def gjk(pa, core_a, pb, core_b, wa, wb):
     return False, d, it
 
 
-@njit(cache=True, error_model="numpy")
-def gjk_overlap(pa, core_a, pb, core_b, margin) -> bool:
-    """Whether dist(A, B) < ``margin`` (A, B (16,), their cores if ``core_*``), GJK with early exit.
+@njit(cache=True, inline="always", error_model="numpy")
+def _within(d, margin) -> bool:
+    return d < margin or d <= INTERSECT_TOL
 
-    Stops as soon as the lower bound ``v·w/|v|`` exceeds ``margin`` (False) or the upper bound
-    ``|v|`` falls below it (True), which away from contact takes few iterations; otherwise as
-    :func:`gjk`. With
-    ``margin`` = the sum of the core radii this is the collision decision ``signed distance < 0``.
+
+@njit(cache=True, error_model="numpy")
+def gjk_within(da, db, dx, dy, dz, margin, ha, hb):
+    """Whether dist(A, B) < ``margin`` (or ≤ :data:`INTERSECT_TOL`), GJK with early exit.
+
+    A, B: the sets described by ``da``, ``db`` (:func:`support_of`); ``d`` the first search
+    direction (B's centre minus A's, or a direction that separated them before); ``ha``, ``hb`` the
+    supports' starting hints (-1: none). Stops as soon as the lower bound ``v·w/|v|`` exceeds
+    ``margin`` (``margin = 0``: a plane normal to ``v`` separates) or the upper bound ``|v|`` falls
+    below it, which away from contact takes few iterations.
+
+    Returns ``(within, vx, vy, vz, ha, hb)``: the last direction ``v`` (a point of A - B; when not
+    within, ``-v`` points from A towards B and separates them) and the last support hints.
     """
     W = np.empty((4, 3))
     WA = np.empty((4, 3))
     WB = np.empty((4, 3))
     lam = np.zeros(4)
-    dx = pb[0] - pa[0]
-    dy = pb[1] - pa[1]
-    dz = pb[2] - pa[2]
     if dx * dx + dy * dy + dz * dz == 0.0:
         dx = 1.0
-    ax, ay, az = support(pa, core_a, dx, dy, dz)
-    bx, by, bz = support(pb, core_b, -dx, -dy, -dz)
+    ax, ay, az, ha = support_of(da, dx, dy, dz, ha)
+    bx, by, bz, hb = support_of(db, -dx, -dy, -dz, hb)
     W[0, 0], W[0, 1], W[0, 2] = ax - bx, ay - by, az - bz
     n = 1
     lam[0] = 1.0
@@ -277,28 +287,28 @@ def gjk_overlap(pa, core_a, pb, core_b, margin) -> bool:
     for _ in range(GJK_MAX_ITER):
         vv = vx * vx + vy * vy + vz * vz
         if vv <= INTERSECT_TOL * INTERSECT_TOL:
-            return True
+            return True, vx, vy, vz, ha, hb
         nv = math.sqrt(vv)
         if nv < margin:
-            return True
-        ax, ay, az = support(pa, core_a, -vx, -vy, -vz)
-        bx, by, bz = support(pb, core_b, vx, vy, vz)
+            return True, vx, vy, vz, ha, hb
+        ax, ay, az, ha = support_of(da, -vx, -vy, -vz, ha)
+        bx, by, bz, hb = support_of(db, vx, vy, vz, hb)
         wx, wy, wz = ax - bx, ay - by, az - bz
         vw = vx * wx + vy * wy + vz * wz
         if vw > margin * nv:
-            return False
+            return False, vx, vy, vz, ha, hb
         if vv - vw <= GJK_TOL * nv:
-            return nv < margin
+            return nv < margin, vx, vy, vz, ha, hb
         dup = False
         for q in range(n):
             if W[q, 0] == wx and W[q, 1] == wy and W[q, 2] == wz:
                 dup = True
         if dup:
-            return nv < margin
+            return nv < margin, vx, vy, vz, ha, hb
         W[n, 0], W[n, 1], W[n, 2] = wx, wy, wz
         n = _reduce(n + 1, W, WA, WB, lam)
         if n == 4:
-            return True
+            return True, vx, vy, vz, ha, hb
         vx = vy = vz = 0.0
         for q in range(n):
             vx += lam[q] * W[q, 0]
@@ -306,6 +316,27 @@ def gjk_overlap(pa, core_a, pb, core_b, margin) -> bool:
             vz += lam[q] * W[q, 2]
         nn = vx * vx + vy * vy + vz * vz
         if nn >= best * (1.0 - 1e-15):
-            return math.sqrt(min(best, nn)) < margin
+            return _within(math.sqrt(min(best, nn)), margin), vx, vy, vz, ha, hb
         best = nn
-    return math.sqrt(best) < margin
+    return _within(math.sqrt(best), margin), vx, vy, vz, ha, hb
+
+
+@njit(cache=True, error_model="numpy")
+def gjk(pa, core_a, pb, core_b, wa, wb):
+    """Distance between shape A (16,) and shape B (16,) (their cores if ``core_*``).
+
+    Writes the witness points into ``wa`` (3,) and ``wb`` (3,). Returns ``(intersecting, distance,
+    iterations)`` (:func:`gjk_distance` on the shapes' supports, first direction: the centres').
+    """
+    return gjk_distance(ShapeData(pa, core_a), ShapeData(pb, core_b), pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2],
+                        wa, wb)
+
+
+@njit(cache=True, error_model="numpy")
+def gjk_overlap(pa, core_a, pb, core_b, margin) -> bool:
+    """Whether dist(A, B) < ``margin`` (A, B (16,), their cores if ``core_*``): :func:`gjk_within`.
+
+    With ``margin`` = the sum of the core radii this is the collision decision ``signed distance < 0``.
+    """
+    return gjk_within(ShapeData(pa, core_a), ShapeData(pb, core_b), pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2],
+                      margin, -1, -1)[0]

@@ -90,16 +90,6 @@ def test_bad_exact_raises(checkers):
         Checker(robot, body, exact="boxes")
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("name", ["panda", "talos", "ur5", "g1"])
-def test_meshes_equal_compute_collisions_many(checkers, name):
-    ch = checkers(name, "meshes")
-    Q = ch.robot.random_configurations(2000, seed=36)
-    want = MeshOracle(ch.robot, ch.pairs).collisions(Q)
-    np.testing.assert_array_equal(ch.colliding_pairs(Q), want)
-    np.testing.assert_array_equal(ch.in_collision(Q), want.any(axis=1))
-
-
 def test_distance_jacobian_of_exact_pairs_matches_finite_differences(checkers):
     """Hull pairs, separated and overlapping: the witness-point Jacobian against central differences
     of ``distances`` (the same exact tier), on pairs whose shapes overlap."""
@@ -163,3 +153,85 @@ def test_fused_meshes_pass_with_nothing_near(checkers):
     Q = np.ascontiguousarray(ch.robot.random_configurations(200, seed=37))
     free = np.ascontiguousarray(Q[~ch.overlapping_pairs(Q).any(axis=1)][:5])
     assert len(free) and not in_collision_meshes(ch, free).any()
+
+
+# ---------------------------------------------------------------- 10,000 configurations (issue 15)
+AGREEMENT_SAMPLES = 10_000
+AGREEMENT_ROBOTS = ["panda", "ur5", "talos", "g1"]
+
+
+def coal_hull_verdicts(tier, Q: np.ndarray) -> np.ndarray:
+    """(N, P) coal's verdict (tight GJK, as :func:`coal_hull_reference`) on the tier's hulls built as
+    coal.Convex, asked only for the geometry pairs whose bounding balls (numpy: centroid and farthest
+    vertex of each hull, posed by Pinocchio) meet; two hulls whose balls are apart cannot touch."""
+    import coal
+    import pinocchio as pin
+
+    from elcaps.check.exact import coal_hulls
+    from test_exact_tier import TIGHT_GJK
+
+    robot, hulls = tier.robot, tier.hulls
+    convex = coal_hulls(hulls)
+    local = [hulls.hull_vertices(g) for g in range(hulls.n_geometries)]
+    centre = np.array([v.mean(axis=0) for v in local])
+    radius = np.array([np.linalg.norm(v - c, axis=1).max() for v, c in zip(local, centre, strict=True)])
+    pos = {int(g): i for i, g in enumerate(hulls.geometry_ids)}
+    ga = np.array([pos[int(a)] for a in tier.geometry_pairs[:, 0]], dtype=int)
+    gb = np.array([pos[int(b)] for b in tier.geometry_pairs[:, 1]], dtype=int)
+    owner = np.repeat(np.arange(tier.n_pairs), np.diff(tier.pair_offsets))
+    request = coal.CollisionRequest()
+    request.gjk_tolerance = TIGHT_GJK
+    request.gjk_max_iterations = 1000
+    data = robot.model.createData()
+    out = np.zeros((len(Q), tier.n_pairs), dtype=bool)
+    for i, q in enumerate(Q):
+        pin.forwardKinematics(robot.model, data, q)
+        rot = np.array([data.oMi[int(j)].rotation for j in hulls.joint])
+        pos_t = np.array([data.oMi[int(j)].translation for j in hulls.joint])
+        world = np.einsum("gij,gj->gi", rot, centre) + pos_t
+        near = np.linalg.norm(world[ga] - world[gb], axis=1) <= (radius[ga] + radius[gb]) * (1 + 1e-9) + 1e-9
+        poses = {}
+        for k in np.flatnonzero(near):
+            if out[i, owner[k]]:
+                continue
+            a, b = int(ga[k]), int(gb[k])
+            for g in (a, b):
+                if g not in poses:
+                    poses[g] = coal.Transform3s(rot[g], pos_t[g])
+            if coal.collide(convex[a], poses[a], convex[b], poses[b], request, coal.CollisionResult()):
+                out[i, owner[k]] = True
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", AGREEMENT_ROBOTS)
+def test_meshes_equal_compute_collisions_10000(checkers, name):
+    """``exact="meshes"``: pin.computeCollisions' verdict on every pair of 10,000 configurations."""
+    ch = checkers(name, "meshes")
+    Q = ch.robot.random_configurations(AGREEMENT_SAMPLES, seed=41)
+    want = MeshOracle(ch.robot, ch.pairs).collisions(Q)
+    np.testing.assert_array_equal(ch.colliding_pairs(Q), want)
+    np.testing.assert_array_equal(ch.in_collision(Q), want.any(axis=1))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", AGREEMENT_ROBOTS)
+def test_hulls_equal_coal_convex_10000(checkers, name):
+    """``exact="hulls"``: coal.Convex's verdict (tight GJK) on every pair of 10,000 configurations."""
+    ch = checkers(name, "hulls")
+    Q = ch.robot.random_configurations(AGREEMENT_SAMPLES, seed=42)
+    want = coal_hull_verdicts(ch.exact_tier, Q)
+    assert want.any() and not want.all()
+    got = ch.colliding_pairs(Q)
+    bad = np.argwhere(got != want)
+    assert len(bad) == 0, f"{len(bad)} verdicts differ from coal, first (config, pair): {bad[:5].tolist()}"
+    np.testing.assert_array_equal(ch.in_collision(Q), want.any(axis=1))
+
+
+def test_coal_hull_verdicts_prune_nothing_that_collides(checkers):
+    """The 10,000-configuration reference (ball pruning) equals the full coal.Convex reference."""
+    ch = checkers("panda", "hulls")
+    Q = ch.robot.random_configurations(60, seed=43)
+    want, _, _ = coal_hull_reference(ch.exact_tier, Q)
+    assert want.any()
+    np.testing.assert_array_equal(coal_hull_verdicts(ch.exact_tier, Q), want)

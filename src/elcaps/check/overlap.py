@@ -27,7 +27,7 @@ import numpy as np
 
 from ..geometry.narrowphase.kernels import general_value_bounded, overlap_fast
 from ..robot.kinematics import joint_placements_one
-from .exact.kernels import _center, geometry_pair_distance, geometry_pair_intersect, hull_intersect
+from .exact.kernels import hull_pair_near, placement_buffer
 from .kernels import CHUNK, _pose, _scratch, round_block, segment_distance, world_shape
 
 
@@ -114,7 +114,7 @@ def _shape_pair_close(k, a, b, n_round, shape_kind, shape_joint, shape_local, oM
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
 def hulls_in_collision_batch(q, kin, shapes, sp, n_round, hull_kin, gjoint, V, NB, NO, off, center, radius,
-                             gpairs, poff, out, chunk=CHUNK):
+                             gpairs, poff, cdir, chint, out, chunk=CHUNK):
     """``out (N,)``: the shapes' filter and the ``"hulls"`` exact tier in one pass, stopping at the first
     colliding pair.
 
@@ -125,7 +125,8 @@ def hulls_in_collision_batch(q, kin, shapes, sp, n_round, hull_kin, gjoint, V, N
     flags(q, 0))`` (the flags are a certified filter; only the work differs).
 
     ``hull_kin``, ``gjoint``, ``V`` … ``poff``: :meth:`ExactTier._kernel_args` (hull kinematics and
-    packed hulls, pair ``p`` owning geometry pairs ``gpairs[poff[p]:poff[p + 1]]``).
+    packed hulls, pair ``p`` owning geometry pairs ``gpairs[poff[p]:poff[p + 1]]``); ``cdir``,
+    ``chint``: :meth:`ExactTier._warm_args` (the hull tests' warm start, per thread).
     """
     n = q.shape[0]
     shape_joint, shape_kind, shape_local, _, _ = shapes
@@ -136,8 +137,8 @@ def hulls_in_collision_batch(q, kin, shapes, sp, n_round, hull_kin, gjoint, V, N
     for c in nb.prange((n + chunk - 1) // chunk):
         scratch = _scratch(kin, shapes, n_round, n_round)
         oMi, world, seg, _, _, done = scratch
-        hMi = np.zeros((nj + 1, 12))
-        hMi[nj, 0] = hMi[nj, 4] = hMi[nj, 8] = 1.0
+        hMi = placement_buffer(nj)
+        t = nb.get_thread_id()
         decided = np.zeros(npairs, dtype=np.bool_)
         for i in range(c * chunk, min(n, (c + 1) * chunk)):
             _pose(q, i, kin, shapes, oMi, world, seg, True)
@@ -163,8 +164,8 @@ def hulls_in_collision_batch(q, kin, shapes, sp, n_round, hull_kin, gjoint, V, N
                 for g in range(poff[p], poff[p + 1]):
                     ga = gpairs[g, 0]
                     gb = gpairs[g, 1]
-                    if geometry_pair_intersect(V, NB, NO, off, center, radius, ga, gb, hMi[gjoint[ga]],
-                                               hMi[gjoint[gb]]):
+                    if hull_pair_near(V, NB, NO, off, center, radius, ga, gb, hMi[gjoint[ga]], hMi[gjoint[gb]], 0.0,
+                                      cdir[t, g], chint[t, g]):
                         hit = True
                         break
                 if hit:
@@ -174,7 +175,7 @@ def hulls_in_collision_batch(q, kin, shapes, sp, n_round, hull_kin, gjoint, V, N
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
 def hulls_near_batch(q, kin, shapes, sp, n_round, hull_kin, gjoint, V, NB, NO, off, center, radius,
-                     gpairs, poff, margin, out, chunk=CHUNK):
+                     gpairs, poff, cdir, chint, margin, out, chunk=CHUNK):
     """``out (N, GP)`` bool (caller zeroes it): the geometry pairs, of the link pairs whose shapes
     overlap, whose hulls intersect or are closer than ``margin`` — the shapes' filter and the
     ``"meshes"`` tier's hull filter (``geometry_hits_batch``) in one compiled pass. Arguments as
@@ -188,10 +189,8 @@ def hulls_near_batch(q, kin, shapes, sp, n_round, hull_kin, gjoint, V, NB, NO, o
     for c in nb.prange((n + chunk - 1) // chunk):
         scratch = _scratch(kin, shapes, n_round, n_round)
         oMi, world, seg, _, _, done = scratch
-        hMi = np.zeros((nj + 1, 12))
-        hMi[nj, 0] = hMi[nj, 4] = hMi[nj, 8] = 1.0
-        wa = np.empty(3)
-        wb = np.empty(3)
+        hMi = placement_buffer(nj)
+        t = nb.get_thread_id()
         decided = np.zeros(npairs, dtype=np.bool_)
         for i in range(c * chunk, min(n, (c + 1) * chunk)):
             _pose(q, i, kin, shapes, oMi, world, seg, True)
@@ -214,18 +213,8 @@ def hulls_near_batch(q, kin, shapes, sp, n_round, hull_kin, gjoint, V, NB, NO, o
                 for g in range(poff[p], poff[p + 1]):
                     a = gpairs[g, 0]
                     b = gpairs[g, 1]
-                    Ma, Mb = hMi[gjoint[a]], hMi[gjoint[b]]
-                    cax, cay, caz = _center(center[a], Ma)
-                    cbx, cby, cbz = _center(center[b], Mb)
-                    dx, dy, dz = cbx - cax, cby - cay, cbz - caz
-                    rr = radius[a] + radius[b] + margin
-                    if dx * dx + dy * dy + dz * dz > rr * rr:
-                        continue
-                    if hull_intersect(V, NB, NO, off[a], off[a + 1], Ma, off[b], off[b + 1], Mb, dx, dy, dz):
-                        out[i, g] = True
-                    else:
-                        out[i, g] = geometry_pair_distance(V, NB, NO, off, center, radius, a, b, Ma, Mb, wa,
-                                                           wb) < margin
+                    out[i, g] = hull_pair_near(V, NB, NO, off, center, radius, a, b, hMi[gjoint[a]], hMi[gjoint[b]],
+                                               margin, cdir[t, g], chint[t, g])
 
 
 def in_collision_meshes(checker, Q: np.ndarray) -> np.ndarray:
@@ -243,8 +232,8 @@ def in_collision_meshes(checker, Q: np.ndarray) -> np.ndarray:
     chunk = max(1, min(CHUNK, Q.shape[0] // (4 * nb.get_num_threads())))
     with nb.parallel_chunksize(1):
         hulls_near_batch(Q, checker._kin, checker._shapes, hulls_order(checker), checker._n_round,
-                         (k.parent, k.code, k.idx_q, k.placement, k.axis), *tier._kernel_args()[5:], MESH_MARGIN,
-                         near, chunk)
+                         (k.parent, k.code, k.idx_q, k.placement, k.axis), *tier._kernel_args()[5:], *tier._warm_args(),
+                         MESH_MARGIN, near, chunk)
     out = np.zeros(Q.shape[0], dtype=np.bool_)
     model, data, gm, gd = checker.robot.model, tier._data, tier._geom_model, tier._geom_data
     rows, cols = np.nonzero(near)
@@ -296,8 +285,8 @@ def in_collision_hulls(checker, Q: np.ndarray) -> np.ndarray:
     chunk = max(1, min(CHUNK, Q.shape[0] // (4 * nb.get_num_threads())))
     with nb.parallel_chunksize(1):
         hulls_in_collision_batch(Q, checker._kin, checker._shapes, sp, checker._n_round,
-                                 (k.parent, k.code, k.idx_q, k.placement, k.axis), *tier._kernel_args()[5:], out,
-                                 chunk)
+                                 (k.parent, k.code, k.idx_q, k.placement, k.axis), *tier._kernel_args()[5:],
+                                 *tier._warm_args(), out, chunk)
     return out
 
 

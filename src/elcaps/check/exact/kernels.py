@@ -9,8 +9,10 @@ The GJK and EPA are those of the narrow phase, generic over the support mapping
 :func:`elcaps.geometry.narrowphase.epa.epa_depth`, with its flood-filled horizon, its refusal of a
 non-simple horizon and its upper bound when uncertified), called here with :func:`hull_support`:
 
-- :func:`hull_intersect` — boolean GJK: stops as soon as a direction ``v`` with ``v·w > 0`` (a
-  separating plane) is found, or the simplex encloses the origin (or ``|v| ≤ 1e-12`` m);
+- :func:`hull_pair_near` — whether two hulls are closer than a margin (0: intersect): bounding
+  spheres, then the pair's last separating plane (a warm start kept per thread and geometry pair),
+  then boolean GJK, which stops as soon as a plane separates them by the margin, or the simplex
+  encloses the origin (or ``|v| ≤ 1e-12`` m);
 - :func:`geometry_pair_distance` — GJK distance with witnesses; when the hulls intersect, EPA's
   penetration depth (exact for polytopes up to 1e-11 m) and its witnesses; the signed distance.
 
@@ -18,7 +20,7 @@ Batched kernels (``prange`` over chunks of configurations; per configuration one
 and a loop over the flagged pairs; a configuration with nothing flagged costs nothing):
 :func:`collide_batch`, :func:`distance_batch`; and :func:`witnesses_one` for one configuration.
 Before any GJK, two bounding spheres that are apart decide a geometry pair (exactly: the spheres
-contain the hulls).
+contain the hulls), and so does the pair's last separating plane when it still separates.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ import numpy as np
 
 from ...geometry.narrowphase.epa import epa_depth
 from ...geometry.narrowphase.gjk import gjk_distance, gjk_within
-from ...geometry.narrowphase.support import register_support
+from ...geometry.narrowphase.support import register_support, support_of
 from ...robot.kinematics import joint_placements_one
 
 CHUNK = 16  # configurations per parallel work item
@@ -103,15 +105,6 @@ def _center(c, M):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def hull_intersect(V, NB, NO, sa, ea, Ma, sb, eb, Mb, dx, dy, dz) -> bool:
-    """Whether hull A = ``V[sa:ea]`` posed by ``Ma`` and hull B = ``V[sb:eb]`` posed by ``Mb`` intersect.
-
-    ``d`` is the first search direction (any non-zero vector; the centres' difference B - A is good).
-    """
-    return gjk_within(HullData(V, NB, NO, sa, ea, Ma), HullData(V, NB, NO, sb, eb, Mb), dx, dy, dz, 0.0, -1, -1)[0]
-
-
-@nb.njit(cache=True, error_model="numpy")
 def geometry_pair_distance(V, NB, NO, off, center, radius, a, b, Ma, Mb, wa, wb) -> float:
     """Signed distance (GJK, or -EPA depth when overlapping) of packed geometries ``a``, ``b``;
     writes world witness points ``wa``, ``wb`` (3,)."""
@@ -129,15 +122,58 @@ def geometry_pair_distance(V, NB, NO, off, center, radius, a, b, Ma, Mb, wa, wb)
 
 
 @nb.njit(cache=True, error_model="numpy")
-def geometry_pair_intersect(V, NB, NO, off, center, radius, a, b, Ma, Mb) -> bool:
-    """Whether packed geometries ``a`` and ``b`` intersect (bounding spheres first, then GJK)."""
+def hull_pair_near(V, NB, NO, off, center, radius, a, b, Ma, Mb, margin, cdir, chint) -> bool:
+    """Whether the hulls of packed geometries ``a``, ``b`` (posed by ``Ma``, ``Mb``) are closer than
+    ``margin`` metres (``margin = 0``: whether they intersect).
+
+    In order: their bounding spheres; the plane normal to the pair's last separating direction
+    ``cdir`` (3,) (unit, in A's joint frame; zero: none yet), the supports started at its last
+    vertices ``chint`` (2,) (-1: none); GJK with early exit (:func:`gjk_within`) from that
+    direction, or from the centres' offset. When the hulls are apart, ``cdir`` and ``chint`` are
+    updated (a warm start for the next configuration). The answer does not depend on the cache: a
+    plane that separates by more than ``margin`` certifies it, and GJK decides the rest.
+    """
     cax, cay, caz = _center(center[a], Ma)
     cbx, cby, cbz = _center(center[b], Mb)
     dx, dy, dz = cbx - cax, cby - cay, cbz - caz
-    rr = radius[a] + radius[b]
+    rr = radius[a] + radius[b] + margin
     if dx * dx + dy * dy + dz * dz > rr * rr:
         return False
-    return hull_intersect(V, NB, NO, off[a], off[a + 1], Ma, off[b], off[b + 1], Mb, dx, dy, dz)
+    da = HullData(V, NB, NO, off[a], off[a + 1], Ma)
+    db = HullData(V, NB, NO, off[b], off[b + 1], Mb)
+    ha = chint[0]
+    hb = chint[1]
+    lx, ly, lz = cdir[0], cdir[1], cdir[2]
+    if lx != 0.0 or ly != 0.0 or lz != 0.0:
+        nx = Ma[0] * lx + Ma[1] * ly + Ma[2] * lz  # the cached direction in the world
+        ny = Ma[3] * lx + Ma[4] * ly + Ma[5] * lz
+        nz = Ma[6] * lx + Ma[7] * ly + Ma[8] * lz
+        px, py, pz, ha = support_of(da, nx, ny, nz, ha)
+        qx, qy, qz, hb = support_of(db, -nx, -ny, -nz, hb)
+        chint[0] = ha
+        chint[1] = hb
+        if nx * (qx - px) + ny * (qy - py) + nz * (qz - pz) > margin:
+            return False  # max over A of n·x + margin < min over B of n·x
+        dx, dy, dz = nx, ny, nz
+    within, vx, vy, vz, ha, hb = gjk_within(da, db, dx, dy, dz, margin, ha, hb)
+    chint[0] = ha
+    chint[1] = hb
+    if not within:
+        vv = math.sqrt(vx * vx + vy * vy + vz * vz)
+        if vv > 0.0:  # -v points from A towards B: store it in A's frame
+            wx, wy, wz = -vx / vv, -vy / vv, -vz / vv
+            cdir[0] = Ma[0] * wx + Ma[3] * wy + Ma[6] * wz
+            cdir[1] = Ma[1] * wx + Ma[4] * wy + Ma[7] * wz
+            cdir[2] = Ma[2] * wx + Ma[5] * wy + Ma[8] * wz
+    return within
+
+
+@nb.njit(cache=True, inline="always")
+def placement_buffer(nj):
+    """(nj + 1, 12) joint placements for :func:`joint_placements_one`; row ``nj`` the identity
+    (geometry on the universe)."""
+    oMi = placement_buffer(nj)
+    return oMi
 
 
 @nb.njit(cache=True, inline="always")
@@ -150,7 +186,7 @@ def _any_row(flagged, k) -> bool:
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
 def collide_batch(Q, parent, code, idx_q, placement, axis, gjoint, V, NB, NO, off, center, radius,
-                  gpairs, poff, flagged, stop_at_first, out):
+                  gpairs, poff, cdir, chint, flagged, stop_at_first, out):
     """Decide the flagged link pairs of every configuration.
 
     Parameters
@@ -161,6 +197,8 @@ def collide_batch(Q, parent, code, idx_q, placement, axis, gjoint, V, NB, NO, of
     V, off, center, radius : the packed hulls (:class:`elcaps.check.exact.hulls.Hulls`).
     gpairs : (GP, 2) packed geometry indices of the geometry pairs, grouped by link pair;
         link pair ``p`` owns rows ``poff[p]:poff[p + 1]`` (``poff`` (P + 1,)).
+    cdir, chint : (T, GP, 3) float64, (T, GP, 2) int64: per thread (``numba.get_thread_id``) and
+        geometry pair, the warm start of :func:`hull_pair_near` (zeros / -1 to start cold).
     flagged : (N, P) bool; out : (N, P) bool, written only where flagged (caller zeroes it).
     stop_at_first : stop a configuration at its first colliding pair.
     """
@@ -169,8 +207,8 @@ def collide_batch(Q, parent, code, idx_q, placement, axis, gjoint, V, NB, NO, of
     nj = parent.shape[0]
     nchunks = (n + CHUNK - 1) // CHUNK
     for c in nb.prange(nchunks):
-        oMi = np.zeros((nj + 1, 12))
-        oMi[nj, 0] = oMi[nj, 4] = oMi[nj, 8] = 1.0
+        oMi = placement_buffer(nj)
+        t = nb.get_thread_id()
         for k in range(c * CHUNK, min(n, (c + 1) * CHUNK)):
             if not _any_row(flagged, k):
                 continue
@@ -182,7 +220,8 @@ def collide_batch(Q, parent, code, idx_q, placement, axis, gjoint, V, NB, NO, of
                 for g in range(poff[p], poff[p + 1]):
                     a = gpairs[g, 0]
                     b = gpairs[g, 1]
-                    if geometry_pair_intersect(V, NB, NO, off, center, radius, a, b, oMi[gjoint[a]], oMi[gjoint[b]]):
+                    if hull_pair_near(V, NB, NO, off, center, radius, a, b, oMi[gjoint[a]], oMi[gjoint[b]], 0.0,
+                                      cdir[t, g], chint[t, g]):
                         hit = True
                         break
                 if hit:
@@ -193,21 +232,19 @@ def collide_batch(Q, parent, code, idx_q, placement, axis, gjoint, V, NB, NO, of
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
 def geometry_hits_batch(Q, parent, code, idx_q, placement, axis, gjoint, V, NB, NO, off, center, radius,
-                        gpairs, poff, flagged, margin, out):
+                        gpairs, poff, cdir, chint, flagged, margin, out):
     """``out (N, GP)`` bool: whether the hulls of each geometry pair of the flagged link pairs are closer
-    than ``margin`` metres (intersecting, or GJK distance < margin; the others left as they are, the
-    caller zeroes ``out``). Same arguments as :func:`collide_batch`. The ``"meshes"`` tier's filter:
-    hulls contain their meshes, so only these pairs go to coal; the margin covers coal's own
-    tolerance (it calls meshes colliding that are apart by ~1e-6 m)."""
+    than ``margin`` metres (:func:`hull_pair_near`; the others left as they are, the caller zeroes
+    ``out``). Same arguments as :func:`collide_batch`. The ``"meshes"`` tier's filter: hulls contain
+    their meshes, so only these pairs go to coal; the margin covers coal's own tolerance (it calls
+    meshes colliding that are apart by ~1e-6 m)."""
     n = Q.shape[0]
     npairs = flagged.shape[1]
     nj = parent.shape[0]
     nchunks = (n + CHUNK - 1) // CHUNK
     for c in nb.prange(nchunks):
-        oMi = np.zeros((nj + 1, 12))
-        oMi[nj, 0] = oMi[nj, 4] = oMi[nj, 8] = 1.0
-        wa = np.empty(3)
-        wb = np.empty(3)
+        oMi = placement_buffer(nj)
+        t = nb.get_thread_id()
         for k in range(c * CHUNK, min(n, (c + 1) * CHUNK)):
             if not _any_row(flagged, k):
                 continue
@@ -218,18 +255,8 @@ def geometry_hits_batch(Q, parent, code, idx_q, placement, axis, gjoint, V, NB, 
                 for g in range(poff[p], poff[p + 1]):
                     a = gpairs[g, 0]
                     b = gpairs[g, 1]
-                    Ma, Mb = oMi[gjoint[a]], oMi[gjoint[b]]
-                    cax, cay, caz = _center(center[a], Ma)
-                    cbx, cby, cbz = _center(center[b], Mb)
-                    dx, dy, dz = cbx - cax, cby - cay, cbz - caz
-                    rr = radius[a] + radius[b] + margin
-                    if dx * dx + dy * dy + dz * dz > rr * rr:
-                        continue
-                    if hull_intersect(V, NB, NO, off[a], off[a + 1], Ma, off[b], off[b + 1], Mb, dx, dy, dz):
-                        out[k, g] = True
-                    else:
-                        d = geometry_pair_distance(V, NB, NO, off, center, radius, a, b, Ma, Mb, wa, wb)
-                        out[k, g] = d < margin
+                    out[k, g] = hull_pair_near(V, NB, NO, off, center, radius, a, b, oMi[gjoint[a]], oMi[gjoint[b]],
+                                               margin, cdir[t, g], chint[t, g])
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
@@ -246,8 +273,7 @@ def distance_batch(Q, parent, code, idx_q, placement, axis, gjoint, V, NB, NO, o
     nj = parent.shape[0]
     nchunks = (n + CHUNK - 1) // CHUNK
     for c in nb.prange(nchunks):
-        oMi = np.zeros((nj + 1, 12))
-        oMi[nj, 0] = oMi[nj, 4] = oMi[nj, 8] = 1.0
+        oMi = placement_buffer(nj)
         wa = np.empty(3)
         wb = np.empty(3)
         for k in range(c * CHUNK, min(n, (c + 1) * CHUNK)):
@@ -283,8 +309,7 @@ def witnesses_one(Q, k, parent, code, idx_q, placement, axis, gjoint, V, NB, NO,
     the geometry pair of smallest signed distance.
     """
     nj = parent.shape[0]
-    oMi = np.zeros((nj + 1, 12))
-    oMi[nj, 0] = oMi[nj, 4] = oMi[nj, 8] = 1.0
+    oMi = placement_buffer(nj)
     joint_placements_one(Q, k, parent, code, idx_q, placement, axis, oMi)
     wa = np.empty(3)
     wb = np.empty(3)

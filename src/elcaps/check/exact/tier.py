@@ -30,6 +30,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numba
 import numpy as np
 import pinocchio as pin
 
@@ -98,6 +99,9 @@ class ExactTier:
         position = {int(g): i for i, g in enumerate(hulls.geometry_ids)}
         self._gpairs = np.array([[position[int(a)], position[int(b)]] for a, b in self.geometry_pairs],
                                 dtype=np.int64).reshape(-1, 2)
+        # the warm start of the hull tests, per numba thread and geometry pair (kernels.hull_pair_near)
+        threads, gp = numba.config.NUMBA_NUM_THREADS, len(self._gpairs)
+        self._warm = (np.zeros((threads, gp, 3)), np.full((threads, gp, 2), -1, dtype=np.int64))
 
     def _setup_meshes(self) -> None:
         model = self.robot.collision_model.copy()
@@ -137,6 +141,11 @@ class ExactTier:
                 h.vertices, h.neighbors, h.neighbor_offsets, h.offsets, h.center, h.radius,
                 self._gpairs, self.pair_offsets)
 
+    def _warm_args(self) -> tuple[np.ndarray, np.ndarray]:
+        """The hull tests' warm start (:func:`kernels.hull_pair_near`): ``cdir`` (T, GP, 3), ``chint``
+        (T, GP, 2), one row per numba thread. It changes where the searches start, never an answer."""
+        return self._warm
+
     # -- queries ---------------------------------------------------------------------------------
     def collide(self, Q: np.ndarray, flagged: np.ndarray, stop_at_first: bool = False) -> np.ndarray:
         """Whether each flagged link pair collides.
@@ -156,12 +165,12 @@ class ExactTier:
         out = np.zeros(f.shape, dtype=bool)
         if self.mode == "hulls":
             if f.any():
-                kernels.collide_batch(q, *self._kernel_args(), f, bool(stop_at_first), out)
+                kernels.collide_batch(q, *self._kernel_args(), *self._warm_args(), f, bool(stop_at_first), out)
             return out
         # coal only on the geometry pairs whose hulls intersect (hulls apart => meshes apart)
         hull_hit = np.zeros((len(q), len(self.geometry_pairs)), dtype=bool)
         if f.any():
-            kernels.geometry_hits_batch(q, *self._kernel_args(), f, MESH_MARGIN, hull_hit)
+            kernels.geometry_hits_batch(q, *self._kernel_args(), *self._warm_args(), f, MESH_MARGIN, hull_hit)
         model, data, gm, gd = self.robot.model, self._data, self._geom_model, self._geom_data
         owner = self._geometry_owner
         for i in np.flatnonzero(hull_hit.any(axis=1)):

@@ -21,7 +21,6 @@ MAX_LINES = 400
 #: are in reach of one njit compilation unit, and splitting a kernel file across modules breaks
 #: numba's on-disk cache invalidation (cache=True tracks the defining file only).
 KERNEL_FILES = {
-    "elcaps/check/exact/kernels.py": "the exact tier's compiled GJK / EPA on hulls, posed per configuration",
     "elcaps/check/kernels.py": "the checker's batched kernels (kinematics + every pair kind in one prange loop)",
     "elcaps/fitting/_kernels.py": "the fitters' compiled searches (ellipse solves, Nelder-Mead, support sweeps)",
     "elcaps/geometry/narrowphase/kernels.py": "the narrow phase's compiled dispatch over the shape kinds",

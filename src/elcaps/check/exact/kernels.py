@@ -172,7 +172,8 @@ def hull_pair_near(V, NB, NO, off, center, radius, a, b, Ma, Mb, margin, cdir, c
 def placement_buffer(nj):
     """(nj + 1, 12) joint placements for :func:`joint_placements_one`; row ``nj`` the identity
     (geometry on the universe)."""
-    oMi = placement_buffer(nj)
+    oMi = np.zeros((nj + 1, 12))
+    oMi[nj, 0] = oMi[nj, 4] = oMi[nj, 8] = 1.0
     return oMi
 
 

@@ -236,9 +236,12 @@ def in_collision_meshes(checker, Q: np.ndarray) -> np.ndarray:
                          MESH_MARGIN, near, chunk)
     out = np.zeros(Q.shape[0], dtype=np.bool_)
     model, data, gm, gd = checker.robot.model, tier._data, tier._geom_model, tier._geom_data
-    rows, cols = np.nonzero(near)
+    # per configuration, the geometry pairs whose link pair collides most often first (stop at first)
+    perm = np.argsort(-_pair_frequency(checker)[tier._geometry_owner], kind="stable")
+    rows, cols = np.nonzero(near[:, perm])
     if not len(rows):
         return out
+    cols = perm[cols]
     starts = np.flatnonzero(np.r_[True, rows[1:] != rows[:-1]])
     ends = np.r_[starts[1:], len(rows)]
     collide, update = pin.computeCollision, pin.updateGeometryPlacements
@@ -256,14 +259,23 @@ ORDER_SAMPLES = 256  # random configurations that order the pairs of the fused p
 ORDER_SEED = 20261213
 
 
+def _pair_frequency(checker) -> np.ndarray:
+    """(P,) how often each link pair collides (the checker's exact tier) on :data:`ORDER_SAMPLES`
+    random configurations; cached on the checker."""
+    often = checker.__dict__.get("_pair_frequency")
+    if often is None:
+        sample = np.ascontiguousarray(checker.robot.random_configurations(ORDER_SAMPLES, seed=ORDER_SEED))
+        often = checker.__dict__["_pair_frequency"] = checker.colliding_pairs(sample).mean(axis=0)
+    return often
+
+
 def hulls_order(checker) -> tuple[np.ndarray, ...]:
     """The checker's in_collision shape pairs (``_sp_collision``) reordered for the fused pass: link pairs
     whose hulls collide most often on :data:`ORDER_SAMPLES` random configurations first (stable, so
     the checker's order otherwise). Cached on the checker. The result never depends on the order."""
     found = checker.__dict__.get("_hulls_order")
     if found is None:
-        sample = np.ascontiguousarray(checker.robot.random_configurations(ORDER_SAMPLES, seed=ORDER_SEED))
-        often = checker.colliding_pairs(sample).mean(axis=0)
+        often = _pair_frequency(checker)
         sa, sb, spp, static = checker._sp_collision
         nr = checker._n_round
         order = np.concatenate([np.argsort(-often[spp[:nr]], kind="stable"),

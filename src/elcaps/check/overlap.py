@@ -21,6 +21,7 @@ the meshes and on their convex hulls: the flags are a certified filter for the e
 from __future__ import annotations
 
 import math
+from typing import Any, cast
 
 import numba as nb
 import numpy as np
@@ -231,7 +232,7 @@ def in_collision_meshes(checker, Q: np.ndarray) -> np.ndarray:
     near = np.zeros((Q.shape[0], len(tier.geometry_pairs)), dtype=np.bool_)
     chunk = max(1, min(CHUNK, Q.shape[0] // (4 * nb.get_num_threads())))
     with nb.parallel_chunksize(1):
-        hulls_near_batch(Q, checker._kin, checker._shapes, hulls_order(checker), checker._n_round,
+        cast(Any, hulls_near_batch)(Q, checker._kin, checker._shapes, hulls_order(checker), checker._n_round,
                          (k.parent, k.code, k.idx_q, k.placement, k.axis), *tier._kernel_args()[5:], *tier._warm_args(),
                          MESH_MARGIN, near, chunk)
     out = np.zeros(Q.shape[0], dtype=np.bool_)
@@ -296,7 +297,7 @@ def in_collision_hulls(checker, Q: np.ndarray) -> np.ndarray:
     out = np.empty(Q.shape[0], dtype=np.bool_)
     chunk = max(1, min(CHUNK, Q.shape[0] // (4 * nb.get_num_threads())))
     with nb.parallel_chunksize(1):
-        hulls_in_collision_batch(Q, checker._kin, checker._shapes, sp, checker._n_round,
+        cast(Any, hulls_in_collision_batch)(Q, checker._kin, checker._shapes, sp, checker._n_round,
                                  (k.parent, k.code, k.idx_q, k.placement, k.axis), *tier._kernel_args()[5:],
                                  *tier._warm_args(), out, chunk)
     return out

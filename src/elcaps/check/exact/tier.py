@@ -29,6 +29,7 @@ Modes
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numba
 import numpy as np
@@ -37,9 +38,10 @@ import pinocchio as pin
 from ...errors import InvalidValueError
 from ...robot.kinematics import compile_kinematics
 from ...robot.model import Robot
-from . import kernels
+from . import kernels as _kernels
 from .hulls import Hulls, build_hulls
 
+kernels: Any = _kernels  # numba dispatchers (their typed ``__call__`` does not know the kernels' arity)
 MODES = ("hulls", "meshes")
 MESH_MARGIN = 1e-5  # m: "meshes" sends a geometry pair to coal when its hulls are closer than this
 
@@ -100,7 +102,8 @@ class ExactTier:
         self._gpairs = np.array([[position[int(a)], position[int(b)]] for a, b in self.geometry_pairs],
                                 dtype=np.int64).reshape(-1, 2)
         # the warm start of the hull tests, per numba thread and geometry pair (kernels.hull_pair_near)
-        threads, gp = numba.config.NUMBA_NUM_THREADS, len(self._gpairs)
+        threads = int(vars(numba.config)["NUMBA_NUM_THREADS"])  # the pool's size: numba.get_thread_id() < it
+        gp = len(self._gpairs)
         self._warm = (np.zeros((threads, gp, 3)), np.full((threads, gp, 2), -1, dtype=np.int64))
 
     def _setup_meshes(self) -> None:
@@ -185,7 +188,7 @@ class ExactTier:
 
     def in_collision(self, Q: np.ndarray, flagged: np.ndarray) -> np.ndarray:
         """(N,) bool: whether any flagged pair collides (each configuration stops at its first)."""
-        return self.collide(Q, flagged, stop_at_first=True).any(axis=1)
+        return np.asarray(self.collide(Q, flagged, stop_at_first=True).any(axis=1))
 
     def distances(self, Q: np.ndarray, flagged: np.ndarray) -> np.ndarray:
         """(N, P) signed distances (metres) of the flagged pairs, NaN elsewhere.

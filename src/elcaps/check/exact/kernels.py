@@ -144,7 +144,9 @@ def hull_pair_near(V, NB, NO, off, center, radius, a, b, Ma, Mb, margin, cdir, c
     ha = chint[0]
     hb = chint[1]
     lx, ly, lz = cdir[0], cdir[1], cdir[2]
-    if lx != 0.0 or ly != 0.0 or lz != 0.0:
+    ll = math.sqrt(lx * lx + ly * ly + lz * lz)
+    if ll > 0.0:
+        lx, ly, lz = lx / ll, ly / ll, lz / ll  # unit whatever the cache holds: the gap is a distance bound
         nx = Ma[0] * lx + Ma[1] * ly + Ma[2] * lz  # the cached direction in the world
         ny = Ma[3] * lx + Ma[4] * ly + Ma[5] * lz
         nz = Ma[6] * lx + Ma[7] * ly + Ma[8] * lz

@@ -72,6 +72,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="seed of the audit's configurations (default: 1, or --seed + 1)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     add_json_argument(p)
+    from .scale_args import add_scale_arguments
+
+    add_scale_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -90,8 +93,10 @@ def _default_config(robot: Robot, name: str | None):
 def run(args: argparse.Namespace) -> int:
     from ..collision_matrix import SHAPES_WARNING, compare_with_srdf, generate_pairs
     from ..robot.structure import default_pairs
+    from .scale_args import scale_options
 
     _check_flags(args)
+    options = scale_options(args)
     if args.srdf_out is not None:
         check_output_file(args.srdf_out, "--srdf-out")
     robot = load_robot_from_args(args)
@@ -108,6 +113,7 @@ def run(args: argparse.Namespace) -> int:
         always_fraction=args.always_fraction, drop_never=args.drop_never,
         progress=not args.no_progress, moveit_default=args.moveit_default,
         user_disabled=[tuple(p) for p in (args.disable or [])], default_q=default_q,
+        package_dirs=args.package_dir, **(options.kwargs() if options is not None else {}),
     )
     if args.audit:
         return _audit(args, robot, matrix)
@@ -128,6 +134,10 @@ def run(args: argparse.Namespace) -> int:
     print(f"{robot.name}: {matrix.n_pairs} link pairs, {len(matrix.active)} active, "
           f"{len(matrix.disabled)} disabled ({matrix.samples} samples, seed {matrix.seed}, "
           f"oracle {matrix.oracle}, {rules})")
+    if matrix.sharding:
+        sh = matrix.sharding
+        print(f"sampled in {sh['shards']} shards of {sh['shard_size']} ({sh['computed']} computed, "
+              f"{sh['resumed']} resumed)")
     if matrix.oracle == "shapes":
         print(f"WARNING: {SHAPES_WARNING}")
     print(format_table(rows))

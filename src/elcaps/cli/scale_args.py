@@ -14,8 +14,9 @@ from ..scale.shards import DEFAULT_SHARD_SIZE
 from .common import positive_int
 
 
-def add_scale_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add ``--workers N``, ``--scheduler ADDRESS``, ``--checkpoint DIR``, ``--resume``, ``--shard-size N``."""
+def add_scale_arguments(parser: argparse.ArgumentParser, shard_default: int = DEFAULT_SHARD_SIZE) -> None:
+    """Add ``--workers N``, ``--scheduler ADDRESS``, ``--checkpoint DIR``, ``--resume``, ``--shard-size N``
+    (``shard_default``: the default the command's job uses, for the help text)."""
     group = parser.add_argument_group("running on several processes or a Dask cluster (pip install 'elcaps[dask]')")
     where = group.add_mutually_exclusive_group()
     where.add_argument("--workers", type=positive_int, default=None, metavar="N",
@@ -26,8 +27,8 @@ def add_scale_arguments(parser: argparse.ArgumentParser) -> None:
                        help="write each finished shard to DIR (atomically), to resume an interrupted run")
     group.add_argument("--resume", action="store_true",
                        help="pick up the run held in --checkpoint DIR: finished shards are read, not recomputed")
-    group.add_argument("--shard-size", type=positive_int, default=DEFAULT_SHARD_SIZE, metavar="N",
-                       help=f"configurations per shard (default {DEFAULT_SHARD_SIZE}); the result depends on it")
+    group.add_argument("--shard-size", type=positive_int, default=None, metavar="N",
+                       help=f"configurations per shard (default {shard_default}); sampled results depend on it")
 
 
 def scale_options(args: argparse.Namespace) -> ScaleOptions | None:
@@ -37,7 +38,7 @@ def scale_options(args: argparse.Namespace) -> ScaleOptions | None:
     the usual ElcapsError path).
     """
     given = (args.workers is not None or args.scheduler is not None or args.checkpoint is not None or args.resume
-             or args.shard_size != DEFAULT_SHARD_SIZE)
+             or args.shard_size is not None)
     if not given:
         return None
     return ScaleOptions(workers=args.workers, scheduler=args.scheduler, checkpoint=args.checkpoint,

@@ -30,6 +30,7 @@ from .sampling import (
     shape_collisions,
     upper_bound,
 )
+from .sharded import is_sharded, sharded_counts
 
 if TYPE_CHECKING:
     from ..body import BodyModel
@@ -76,6 +77,8 @@ class PairMatrix:
         E.g. :data:`SHAPES_WARNING` for the shapes oracle.
     source_srdf : str | None
         The robot's SRDF when the matrix was generated; :meth:`write_srdf` carries its postures over.
+    sharding : dict
+        Sharded sampling (:mod:`.sharded`): ``shard_size``, ``shards``, ``computed``, ``resumed``; empty if not.
     """
 
     robot: str
@@ -93,6 +96,7 @@ class PairMatrix:
     kept: dict[Pair, str] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     source_srdf: str | None = None
+    sharding: dict[str, Any] = field(default_factory=dict)
 
     @property
     def n_pairs(self) -> int:
@@ -148,6 +152,7 @@ class PairMatrix:
             "disabled_evidence": [{"pair": list(p), "reason": r, **evidence(p)}
                                   for p, r in self.disabled.items() if p in self.collision_rate],
             "kept_active": [{"pair": list(p), "why": why, **evidence(p)} for p, why in self.kept.items()],
+            **({"sharding": dict(self.sharding)} if self.sharding else {}),
         }
 
 
@@ -184,6 +189,13 @@ def generate_pairs(
     user_disabled: Iterable[Sequence[str]] | Mapping[Any, Any] | None = None,
     default_q: np.ndarray | str | None = None,
     moveit_default: bool = False,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    checkpoint: str | None = None,
+    resume: bool = False,
+    shard_size: int | None = None,
+    package_dirs: Sequence[str] | None = None,
 ) -> PairMatrix:
     """Generate a collision matrix with MoveIt's reasons, switching off only pairs that cannot hide a collision.
 
@@ -225,6 +237,11 @@ def generate_pairs(
     default_q : (nq,) values, the name of an SRDF reference configuration, or None for
         :func:`default_configuration`.
     moveit_default : MoveIt's rules, for a matrix identical to MoveIt's setup assistant's.
+    workers, scheduler, checkpoint, resume, shard_size : sample in shards (:mod:`elcaps.scale`, any one
+        given): in this process (``shard_size`` alone), on N worker processes, or on the Dask cluster at
+        ``scheduler``, checkpointed and resumable; the same matrix whatever runs the shards. Shard ``i``
+        draws with ``SeedSequence([seed, i])``: other configurations than the unsharded run's.
+    package_dirs : ``package://`` folders the workers need to load ``robot`` from its URDF path.
 
     Returns
     -------
@@ -257,7 +274,13 @@ def generate_pairs(
     at_default = dict(zip(cands, run(cands, q_default[None, :], "default configuration")[0], strict=True)) \
         if cands else {}
     count: dict[Pair, int] = {}
-    if cands and samples > 0:
+    scale = {"workers": workers, "scheduler": scheduler, "checkpoint": checkpoint, "resume": resume,
+             "shard_size": shard_size}
+    sharding: dict[str, Any] = {}
+    if cands and samples > 0 and is_sharded(scale):
+        count, sharding = sharded_counts(robot, cands, samples, seed, oracle, checker_body, scale, package_dirs,
+                                         progress)
+    elif cands and samples > 0:
         hits = run(cands, robot.random_configurations(samples, seed=seed), f"{robot.name} pairs ({oracle})")
         count = {p: int(c) for p, c in zip(cands, hits.sum(axis=0), strict=True)}
     rate = {p: k / samples for p, k in count.items()}
@@ -278,7 +301,7 @@ def generate_pairs(
         oracle=oracle, always_fraction=float(always_fraction), drop_never=bool(drop_never),
         moveit_default=bool(moveit_default), kept={p: kept[p] for p in pairs if p in kept},
         warnings=[SHAPES_WARNING] if oracle == "shapes" else [],
-        source_srdf=str(robot.srdf_path) if robot.srdf_path is not None else None,
+        source_srdf=str(robot.srdf_path) if robot.srdf_path is not None else None, sharding=sharding,
     )
 
 

@@ -67,6 +67,29 @@ def _shape_checker(robot: Robot, body: BodyModel | None, pairs: Sequence[Pair]) 
     return Checker(robot, body.with_pairs(list(pairs)))
 
 
+class ShapeOracle:
+    """Whether each of ``pairs`` collides on ``body``'s shapes (signed distance ≤ 0); the checker is
+    built once (``body`` None: fitted now). Call with (N, nq) configurations -> (N, P) bool."""
+
+    def __init__(self, robot: Robot, body: BodyModel | None, pairs: Sequence[Pair], chunk: int = 2048) -> None:
+        self.pairs, self.chunk = list(pairs), chunk
+        self.checker = _shape_checker(robot, body, pairs) if self.pairs else None
+        if self.checker is not None:
+            col = {tuple(p): k for k, p in enumerate(self.checker.pairs)}
+            self.order = np.array([col[tuple(p)] for p in self.pairs], dtype=np.int64)
+
+    def __call__(self, Q: np.ndarray, update=None) -> np.ndarray:
+        out = np.zeros((len(Q), len(self.pairs)), dtype=bool)
+        if self.checker is None or not len(Q):
+            return out
+        for s in range(0, len(Q), self.chunk):
+            d = _signs(self.checker, Q[s:s + self.chunk]).reshape(-1, len(self.checker.pairs))
+            out[s:s + self.chunk] = d[:, self.order] <= 0.0
+            if update is not None:
+                update(len(d))
+        return out
+
+
 def shape_collisions(robot: Robot, body: BodyModel | None, pairs: Sequence[Pair], q: np.ndarray,
                      progress: bool = False, chunk: int = 2048, desc: str = "elcaps shapes") -> np.ndarray:
     """Whether each link pair's fitted shapes collide (signed distance ≤ 0), batched.
@@ -82,18 +105,11 @@ def shape_collisions(robot: Robot, body: BodyModel | None, pairs: Sequence[Pair]
     (N, P) bool.
     """
     Q, _ = robot.check_configurations(q)
-    out = np.zeros((len(Q), len(pairs)), dtype=bool)
     if not len(pairs) or not len(Q):
-        return out
-    checker = _shape_checker(robot, body, pairs)
-    col = {tuple(p): k for k, p in enumerate(checker.pairs)}
-    order = np.array([col[tuple(p)] for p in pairs], dtype=np.int64)
+        return np.zeros((len(Q), len(pairs)), dtype=bool)
+    oracle = ShapeOracle(robot, body, pairs, chunk)
     with progress_bar(len(Q), desc, progress) as bar:
-        for s in range(0, len(Q), chunk):
-            d = _signs(checker, Q[s:s + chunk]).reshape(-1, len(checker.pairs))
-            out[s:s + chunk] = d[:, order] <= 0.0
-            bar.update(len(d))
-    return out
+        return oracle(Q, bar.update)
 
 
 def _signs(checker: Checker, q: np.ndarray) -> np.ndarray:

@@ -8,9 +8,10 @@ how many workers) the shards ran. See ``docs/scale.md``.
 >>> result = run(ValidationJob("panda"), samples=2000, seed=0, workers=2)   # doctest: +SKIP
 """
 
-from .jobs import PairSamplingJob, ValidationJob
+from .jobs import ValidationJob
+from .pair_job import PairSamplingJob, robot_spec
 from .runner import RunResult, ScaleOptions, run
 from .shards import Shard, make_shards, shard_seed
 
-__all__ = ["PairSamplingJob", "RunResult", "ScaleOptions", "Shard", "ValidationJob", "make_shards", "run",
-           "shard_seed"]
+__all__ = ["PairSamplingJob", "RunResult", "ScaleOptions", "Shard", "ValidationJob", "make_shards", "robot_spec",
+           "run", "shard_seed"]

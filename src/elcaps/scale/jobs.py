@@ -1,4 +1,5 @@
-"""The jobs a sharded run can do: validation counts against coal on the meshes, and pair sampling.
+"""The jobs a sharded run can do: validation counts against coal on the meshes (pair sampling:
+:mod:`elcaps.scale.pair_job`; the workspace grid: :mod:`elcaps.paper.workspace_job`).
 
 A job is a small, picklable description (robot name or URDF path, model file, options). Workers
 receive the description, never a robot: :func:`context` builds the robot, the checker and the mesh
@@ -31,7 +32,8 @@ _CONTEXTS: dict[tuple, Any] = {}
 
 
 class Job(Protocol):
-    """What the runner needs of a job."""
+    """What the runner needs of a job. A job may also have ``shard_size`` (its default shard size) and
+    ``merge(results)`` (the shard results in index order -> merged; default :func:`merge`, adding)."""
 
     @property
     def key(self) -> tuple: ...
@@ -219,54 +221,5 @@ class ValidationJob:
                 "fits": {self.name: fit}}
 
 
-@dataclass(frozen=True)
-class PairSamplingJob:
-    """Per-pair collision counts on the meshes, for sampling a collision matrix.
-
-    Parameters
-    ----------
-    robot : a known robot name or a URDF path.
-    pairs : the link pairs to count; None: every pair of links with collision geometry.
-    """
-
-    robot: str
-    pairs: tuple[tuple[str, str], ...] | None = None
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.robot, str) or not self.robot:
-            raise InvalidValueError("robot", self.robot, "a known robot name or a URDF path")
-        if self.pairs is not None:
-            object.__setattr__(self, "pairs", tuple((str(a), str(b)) for a, b in self.pairs))
-
-    @property
-    def key(self) -> tuple:
-        return ("pairs", self.robot, self.pairs)
-
-    def describe(self) -> dict[str, Any]:
-        return {"job": "pairs", "robot": self.robot,
-                "pairs": None if self.pairs is None else [list(p) for p in self.pairs]}
-
-    def build(self) -> _Context:
-        import elcaps
-        from elcaps.robot.mesh_oracle import MeshOracle
-        from elcaps.robot.structure import all_pairs
-
-        robot = elcaps.load_robot(self.robot)
-        pairs = list(self.pairs) if self.pairs is not None else all_pairs(robot)
-        return _Context(robot, None, MeshOracle(robot, pairs))
-
-    def run_shard(self, shard: Shard) -> ShardResult:
-        ctx = context(self)
-        Q = ctx.robot.random_configurations(shard.size, seed=shard.seed)
-        return {"samples": np.array([len(Q)], dtype=np.int64),
-                "collisions": ctx.oracle.collisions(Q).sum(0).astype(np.int64)}
-
-    def report(self, merged: ShardResult) -> dict[str, Any]:
-        pairs = context(self).oracle.pairs
-        return {"robot": self.robot, "samples": int(merged["samples"][0]),
-                "pairs": [{"pair": list(p), "collisions": int(c)} for p, c in zip(pairs, merged["collisions"],
-                                                                                   strict=True)]}
-
-
-__all__ = ["GAP_TOL", "Job", "PairSamplingJob", "ShardResult", "ValidationJob", "context", "histogram_percentile",
+__all__ = ["GAP_TOL", "Job", "ShardResult", "ValidationJob", "context", "histogram_percentile",
            "merge"]

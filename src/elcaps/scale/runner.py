@@ -47,7 +47,7 @@ class ScaleOptions:
     scheduler: str | None = None
     checkpoint: str | None = None
     resume: bool = False
-    shard_size: int = DEFAULT_SHARD_SIZE
+    shard_size: int | None = None
 
     def kwargs(self) -> dict[str, Any]:
         """The keyword arguments of :func:`run`."""
@@ -127,8 +127,9 @@ def _open_checkpoint(folder: Path, manifest: dict[str, Any], resume: bool, n_sha
 
 def _save_shard(folder: Path, index: int, result: ShardResult) -> None:
     def write(tmp: str) -> None:
+        arrays: dict[str, Any] = dict(result)
         with open(tmp, "wb") as fh:
-            np.savez(fh, **result)
+            np.savez(fh, **arrays)
 
     atomic_write(_shard_path(folder, index), write)
 
@@ -170,7 +171,7 @@ def _on_cluster(client: Any, job: Job, todo: list[Shard]) -> Iterator[tuple[int,
 
 
 # -- the run -------------------------------------------------------------------------------------
-def run(job: Job, samples: int, seed: int = 0, *, shard_size: int = DEFAULT_SHARD_SIZE, workers: int | None = None,
+def run(job: Job, samples: int, seed: int = 0, *, shard_size: int | None = None, workers: int | None = None,
         scheduler: str | None = None, checkpoint: str | os.PathLike | None = None, resume: bool = False,
         progress: bool = False, on_shard: Callable[[int], None] | None = None) -> RunResult:
     """Run ``job`` on ``samples`` seeded configurations, cut into shards of ``shard_size``.
@@ -179,7 +180,8 @@ def run(job: Job, samples: int, seed: int = 0, *, shard_size: int = DEFAULT_SHAR
     ----------
     job : a job of :mod:`elcaps.scale.jobs` (``ValidationJob``, ``PairSamplingJob``).
     samples, seed : the run's configurations are those of :func:`elcaps.scale.shards.make_shards`.
-    shard_size : configurations per shard.
+    shard_size : configurations per shard; None: the job's ``shard_size`` attribute if it has one, else
+        :data:`~elcaps.scale.shards.DEFAULT_SHARD_SIZE`.
     workers : None: in this process; N >= 1: an embedded ``LocalCluster`` of N processes.
     scheduler : address of an existing Dask scheduler (``tcp://host:8786``); excludes ``workers``.
     checkpoint : folder where finished shards are written (atomically), or None.
@@ -193,6 +195,8 @@ def run(job: Job, samples: int, seed: int = 0, *, shard_size: int = DEFAULT_SHAR
     RunResult ; the same ``report`` and ``merged`` whatever ``workers`` / ``scheduler`` / resumptions.
     """
     started = time.perf_counter()
+    if shard_size is None:
+        shard_size = getattr(job, "shard_size", DEFAULT_SHARD_SIZE)
     shards = make_shards(samples, shard_size, seed)
     if workers is not None:
         workers = check_count("workers", workers, 1)
@@ -235,7 +239,7 @@ def run(job: Job, samples: int, seed: int = 0, *, shard_size: int = DEFAULT_SHAR
             with _client(workers, scheduler) as client:
                 for index, result in _on_cluster(client, job, todo):
                     record(index, result)
-    merged = merge(done[i] for i in sorted(done))
+    merged = getattr(job, "merge", merge)([done[i] for i in sorted(done)])  # in index order
     return RunResult(report=job.report(merged), merged=merged, shards=len(shards), computed=len(done) - resumed,
                      resumed=resumed, seconds=time.perf_counter() - started)
 

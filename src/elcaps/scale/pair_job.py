@@ -8,6 +8,7 @@ kB). :func:`elcaps.collision_matrix.generate_pairs` applies its decision rules t
 from __future__ import annotations
 
 import hashlib
+import warnings
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -97,7 +98,9 @@ class PairSamplingJob:
         from ..robot.model import load_robot
         from ..robot.structure import all_pairs
 
-        robot = load_robot(self.robot, package_dirs=list(self.package_dirs) or None, free_flyer=self.free_flyer)
+        with warnings.catch_warnings():  # the driver's own load showed the SRDF's warnings already
+            warnings.simplefilter("ignore")
+            robot = load_robot(self.robot, package_dirs=list(self.package_dirs) or None, free_flyer=self.free_flyer)
         if self.nq is not None and robot.nq != self.nq:
             raise InvalidValueError("robot", self.robot, f"a robot with nq = {self.nq} (it loads with nq = "
                                     f"{robot.nq}: another free-flyer or mimic setting?)")

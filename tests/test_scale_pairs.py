@@ -11,6 +11,7 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import elcaps
@@ -43,6 +44,25 @@ def cluster():
         yield c
 
 
+def coal_counts(robot, pairs, Q):
+    """(N, P) link-pair collisions from pin.computeCollisions on the meshes (the independent reference)."""
+    gm = robot.collision_model.copy()
+    gm.removeAllCollisionPairs()
+    owner = []
+    for k, (a, b) in enumerate(pairs):
+        for ga in robot.geometry_ids(a):
+            for gb in robot.geometry_ids(b):
+                gm.addCollisionPair(pin.CollisionPair(int(ga), int(gb)))
+                owner.append(k)
+    gd, data = pin.GeometryData(gm), robot.model.createData()
+    hits = np.zeros((len(Q), len(pairs)), dtype=bool)
+    for i, q in enumerate(Q):
+        pin.computeCollisions(robot.model, data, gm, gd, q, False)
+        for g, result in enumerate(gd.collisionResults):
+            hits[i, owner[g]] |= result.isCollision()
+    return hits
+
+
 def shard_configurations(robot, samples=SAMPLES, shard=SHARD, seed=SEED):
     return np.concatenate([robot.random_configurations(s.size, seed=s.seed)
                            for s in make_shards(samples, shard, seed)])
@@ -60,8 +80,6 @@ def srdf_bytes(matrix, folder, name="m.srdf"):
 
 
 def test_sharded_counts_are_coals_on_the_shards_configurations(panda, in_process):
-    from test_scale import coal_counts  # the independent reference: pin.computeCollisions per configuration
-
     matrix, _ = in_process
     pairs = all_pairs(panda)
     expected = coal_counts(panda, pairs, shard_configurations(panda)).sum(0)

@@ -51,7 +51,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="paper humanoid: replace a dimension of elcaps.paper.humanoid.DIMENSIONS (repeatable), "
                         "e.g. --set torso_cap_height=0.10; kinematic ones (lengths, offsets) rebuild the URDF")
     p.add_argument("--out", default=None, metavar="DIR", help="write the PNG cross-sections (Figs. 6-8) here")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr (sharded runs)")
     add_json_argument(p)
+    from ..paper.workspace_job import WorkspaceJob
+    from .scale_args import add_scale_arguments
+
+    add_scale_arguments(p, shard_default=WorkspaceJob.shard_size)
     p.set_defaults(func=run)
 
 
@@ -66,10 +71,27 @@ def _last_link(robot: Robot, joint: str) -> str:
     return model.frames[-1].name  # pragma: no cover - a joint always has a child body
 
 
+def _workspace(args, robot: Robot, bodies, joints, tip, elbow, q0, overrides=None):
+    """``(arm_workspace(...), None)``, or its sharded run with ``--workers / --scheduler / --checkpoint /
+    --shard-size``: ``(result, {"shards", "computed", "resumed"})``."""
+    from ..paper.workspace import arm_workspace
+    from .scale_args import scale_options
+
+    options = scale_options(args)
+    if options is None:
+        return arm_workspace(robot, bodies, joints, tip, elbow, args.step, q0=q0), None
+    from ..paper.workspace_job import sharded_workspace
+
+    result, done = sharded_workspace(robot, bodies, joints, tip, elbow, args.step, q0=q0,
+                                     package_dirs=args.package_dir, overrides=overrides,
+                                     progress=not args.no_progress, **options.kwargs())
+    return result, {"shards": done.shards, "computed": done.computed, "resumed": done.resumed}
+
+
 def _generic(args, robot: Robot):
     from ..body import BodyModel
     from ..errors import InvalidValueError
-    from ..paper.workspace import arm_workspace, base_configuration, circular_variant, joint_values, static_links
+    from ..paper.workspace import base_configuration, circular_variant, joint_values, static_links
 
     if not args.joints:
         raise InvalidValueError("--joints", None, "the arm's joints for a robot other than paper-humanoid")
@@ -86,7 +108,8 @@ def _generic(args, robot: Robot):
     tip = args.tip or _last_link(robot, args.joints[-1])
     elbow = args.elbow or _last_link(robot, args.joints[-1])
     q0 = base_configuration(robot)
-    return arm_workspace(robot, bodies, args.joints, tip, elbow, args.step, q0=q0), bodies, q0
+    result, sharding = _workspace(args, robot, bodies, args.joints, tip, elbow, q0, _overrides(args.overrides) or None)
+    return result, sharding, bodies, q0
 
 
 def _overrides(items: list[str]) -> dict[str, float]:
@@ -108,7 +131,6 @@ def run(args: argparse.Namespace) -> int:
     from ..errors import InvalidValueError
     from ..paper.figures import save_figures
     from ..paper.humanoid import paper_humanoid_body
-    from ..paper.workspace import arm_workspace
     from ..robot.model import load_robot
 
     if args.out is not None:
@@ -136,14 +158,16 @@ def run(args: argparse.Namespace) -> int:
         joints = args.joints or arm_joint_names(side)
         last = _last_link(robot, joints[-1]) if args.joints else None
         q0 = robot.neutral()
-        result = arm_workspace(robot, bodies, joints, args.tip or last or f"{side}_wrist",
-                               args.elbow or last or f"{side}_lower_arm", args.step, q0=q0)
+        result, sharding = _workspace(args, robot, bodies, joints, args.tip or last or f"{side}_wrist",
+                                      args.elbow or last or f"{side}_lower_arm", q0, overrides)
     else:
-        result, bodies, q0 = _generic(args, robot)
+        result, sharding, bodies, q0 = _generic(args, robot)
     figures = save_figures(result, robot, bodies, args.out, q0) if args.out else []
     summary = result.summary()
     summary["figures"] = figures
     summary["dimensions"] = overrides
+    if sharding is not None:
+        summary["sharding"] = sharding
     if robot.name == PAPER:
         summary["paper_reduction_percent"] = PAPER_REDUCTION
     if args.json:

@@ -1,17 +1,19 @@
-"""Scale-out: validation throughput on the meshes (configurations per second) in-process, on 1 and on
-2 Dask worker processes, and the overhead per shard.
+"""Scale-out: validation and pair-sampling throughput on the meshes (configurations per second)
+in-process, on 1 and on 2 Dask worker processes, as ratios to in-process, and the overhead per shard.
 
 Usage::
 
     python benchmarks/scale_out.py [--robot panda] [--samples 2000] [--shard-size 100] [--no-distances]
 
-For each setting the same run (``elcaps.scale.run(ValidationJob(robot), samples, seed=0)``) is timed
-after a warm-up run, so every process has built its robot, checker and mesh oracle (once per
-process) and loaded the numba cache: the rate is the steady one. The cluster's start-up time is
-printed apart. The overhead per shard is measured with a job that does nothing (a pair-sampling job
-with no pairs): the wall time per shard of 2000 such shards on the 2-worker cluster, i.e. scheduling,
-pickling, the result's trip back and the driver's bookkeeping. Every run's report must equal the
-in-process one (checked, printed).
+Two jobs: ``ValidationJob(robot)`` (coal's collisions on the meshes, the checker, and hull distances
+unless ``--no-distances``) and ``PairSamplingJob`` (coal's collisions of every link pair, what
+``elcaps pairs --workers N`` runs). For each setting the same run (``elcaps.scale.run(job, samples,
+seed=0)``) is timed after a warm-up run, so every process has built its robot, checker and mesh
+oracle (once per process) and loaded the numba cache: the rate is the steady one. The cluster's
+start-up time is printed apart. The overhead per shard is measured with a job that does nothing (a
+pair-sampling job with no pairs): the wall time per shard of 2000 such shards on the 2-worker
+cluster, i.e. scheduling, pickling, the result's trip back and the driver's bookkeeping. Every run's
+report must equal the in-process one (checked, printed).
 """
 
 from __future__ import annotations
@@ -43,33 +45,41 @@ def main() -> None:
     warnings.simplefilter("ignore")
     from distributed import LocalCluster
 
-    job = ValidationJob(args.robot, distances=not args.no_distances)
+    jobs = {"validation": ValidationJob(args.robot, distances=not args.no_distances),
+            "pairs": PairSamplingJob(args.robot)}
     rows = []
-    base, seconds = timed(job, args.samples, args.shard_size)
-    rows.append({"where": "in-process", "startup_s": 0.0, "seconds": seconds, "cfg_per_s": args.samples / seconds,
-                 "identical": True})
+    base = {}
+    for name, job in jobs.items():
+        base[name], seconds = timed(job, args.samples, args.shard_size)
+        rows.append({"job": name, "where": "in-process", "startup_s": 0.0, "seconds": seconds,
+                     "cfg_per_s": args.samples / seconds, "identical": True})
     overhead = None
     for n in (1, 2):
         t = time.perf_counter()
         with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                           env=dict(WORKER_ENV)) as cluster:
             startup = time.perf_counter() - t
-            result, seconds = timed(job, args.samples, args.shard_size, scheduler=cluster.scheduler_address)
-            rows.append({"where": f"{n} worker(s)", "startup_s": startup, "seconds": seconds,
-                         "cfg_per_s": args.samples / seconds, "identical": result.report == base.report})
+            for name, job in jobs.items():
+                result, seconds = timed(job, args.samples, args.shard_size, scheduler=cluster.scheduler_address)
+                rows.append({"job": name, "where": f"{n} worker(s)", "startup_s": startup, "seconds": seconds,
+                             "cfg_per_s": args.samples / seconds, "identical": result.report == base[name].report})
             if n == 2:
                 null = PairSamplingJob(args.robot, pairs=())
                 _, null_s = timed(null, args.overhead_shards, 1, scheduler=cluster.scheduler_address)
                 overhead = null_s / args.overhead_shards
-    print(f"{args.robot}: {args.samples} configurations, shards of {args.shard_size}, "
-          f"{'collisions only' if args.no_distances else 'collisions + hull distances'}")
-    print(f"{'where':<14}{'start-up s':>12}{'run s':>10}{'cfg/s':>10}  identical")
+    rate = {r["job"]: r["cfg_per_s"] for r in rows if r["where"] == "in-process"}
     for r in rows:
-        print(f"{r['where']:<14}{r['startup_s']:>12.2f}{r['seconds']:>10.2f}{r['cfg_per_s']:>10.1f}  {r['identical']}")
-    print(f"overhead per shard (empty job, {args.overhead_shards} shards, 2 workers): {1e3 * overhead:.2f} ms")
+        r["vs_in_process"] = r["cfg_per_s"] / rate[r["job"]]
+    print(f"{args.robot}: {args.samples} configurations, shards of {args.shard_size}; validation: "
+          f"{'collisions only' if args.no_distances else 'collisions + hull distances'}; pairs: every link pair")
+    print(f"{'job':<12}{'where':<14}{'start-up s':>12}{'run s':>10}{'cfg/s':>10}{'x in-process':>14}  identical")
+    for r in rows:
+        print(f"{r['job']:<12}{r['where']:<14}{r['startup_s']:>12.2f}{r['seconds']:>10.2f}{r['cfg_per_s']:>10.1f}"
+              f"{r['vs_in_process']:>14.2f}  {r['identical']}")
+    print(f"overhead per shard (empty job, {args.overhead_shards} shards, 2 workers): {1e3 * overhead:.2f} ms "
+          f"= {overhead * rate['validation']:.2f} validation configurations in-process")
     print(json.dumps({"robot": args.robot, "samples": args.samples, "shard_size": args.shard_size,
                       "distances": not args.no_distances, "rows": rows, "overhead_per_shard_s": overhead}))
-
 
 if __name__ == "__main__":
     main()

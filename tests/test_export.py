@@ -6,6 +6,7 @@ and MuJoCo's ``mj_collision`` on the exported MJCF, on seeded random configurati
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import warnings
 import xml.etree.ElementTree as ET
@@ -249,6 +250,27 @@ def test_mjcf_excludes_exactly_the_inactive_pairs():
     ours = np.asarray(Checker(robot, fewer).in_collision(q))
     assert np.array_equal(_mujoco_hits(robot, fewer, q), ours)
     assert mujoco.MjModel.from_xml_string(mjcf_text(robot, fewer)).nexclude > 0
+
+
+def test_mjcf_nearly_zero_length_capsule_becomes_its_enclosing_sphere():
+    """g1's fit has capsules 1e-17 m long, which MuJoCo refuses ("fromto points too close")."""
+    mujoco = pytest.importorskip("mujoco")
+    from elcaps.body import LinkShape
+    from elcaps.export.mjcf import MIN_FROMTO, mjcf_text
+    from elcaps.geometry.shapes import Capsule
+
+    robot, body = _fitted("capsule")
+    first = body.shapes[0]
+    p0 = np.array([0.01, -0.02, 0.03])
+    tiny = Capsule(p0, p0 + np.array([1e-17, 0.0, 0.0]), 0.05)
+    assert 0 < tiny.length < MIN_FROMTO
+    model = dataclasses.replace(body, shapes=[LinkShape(first.link, tiny), *body.shapes[1:]])
+    m = mujoco.MjModel.from_xml_string(mjcf_text(robot, model))
+    g = m.geom(f"{first.link}_0")
+    assert int(g.type[0]) == int(mujoco.mjtGeom.mjGEOM_SPHERE)
+    assert g.size[0] >= tiny.radius + 0.5 * tiny.length
+    q = robot.random_configurations(300, seed=25)
+    assert np.array_equal(_mujoco_hits(robot, model, q), np.asarray(Checker(robot, model).in_collision(q)))
 
 
 # -- SRDF and the command line ----------------------------------------------------------------------

@@ -28,6 +28,8 @@ from ..robot.fk_kernels import FREE_FLYER, PRISMATIC_UNALIGNED, REVOLUTE_UNBOUND
 from ..robot.kinematics import compile_kinematics
 from .tessellation import DEFAULT_SUBDIVISIONS, enclosing_mesh
 
+MIN_FROMTO = 1e-9  # metres: a shorter capsule is written as the sphere that encloses it
+
 if TYPE_CHECKING:
     from ..robot.model import Robot
 
@@ -80,8 +82,9 @@ def mjcf_text(robot: Robot, body: BodyModel, subdivisions: int = DEFAULT_SUBDIVI
         if isinstance(s, Sphere):
             xml = f'<geom {head} type="sphere" size="{s.radius:.17g}" pos="{_fmt(s.center)}"/>'
         elif isinstance(s, Capsule):
-            if s.length == 0:
-                xml = f'<geom {head} type="sphere" size="{s.radius:.17g}" pos="{_fmt(s.p0)}"/>'
+            if s.length < MIN_FROMTO:  # MuJoCo refuses nearly coincident fromto points: the enclosing sphere
+                mid = 0.5 * (np.asarray(s.p0) + np.asarray(s.p1))
+                xml = f'<geom {head} type="sphere" size="{s.radius + 0.5 * s.length:.17g}" pos="{_fmt(mid)}"/>'
             else:
                 xml = f'<geom {head} type="capsule" size="{s.radius:.17g}" fromto="{_fmt(s.p0)} {_fmt(s.p1)}"/>'
         elif isinstance(s, Ellipsoid):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import Any
 
 from .common import (
     SHIPPED_HELP,
@@ -66,7 +67,7 @@ def run_sharded(args: argparse.Namespace, options) -> int:
     model = None if args.model in (None, "shipped") else args.model
     job = ValidationJob(args.robot, model=model, distances=args.distance_samples > 0)
     result = run_shards(job, args.samples, args.seed, progress=not args.no_progress, **options.kwargs())
-    doc = dict(result.report, shards=result.shards, computed=result.computed, resumed=result.resumed)
+    doc: dict[str, Any] = dict(result.report, shards=result.shards, computed=result.computed, resumed=result.resumed)
     if args.json:
         print_json(doc)
         return 1 if any(f["false_negatives"] for f in doc["fits"].values()) else 0

@@ -117,7 +117,7 @@ class Shape:
         return self.code, out
 
     # -- geometry -----------------------------------------------------------------------------
-    def contains(self, points: Any, tol: float = 0.0) -> np.ndarray:
+    def contains(self, points: Any, tol: float = 0.0) -> np.ndarray | bool:
         """Whether each point of ``points`` (K, 3) (or (3,)) lies inside, ``tol`` metres allowed.
 
         Returns a bool array (K,) (or a bool for a single point).
@@ -364,7 +364,7 @@ def shape_from_packed(code: int, params: np.ndarray) -> Shape:
     if code == CAPSULE:
         return Capsule(center - half * rot[:, 2], center + half * rot[:, 2], a)
     if code == ELLIPSOID:
-        return Ellipsoid(center, rot, (a, b, c))
+        return Ellipsoid(center, rot, p[12:15])
     if code == ELLIPTICAL_CAPSULE:
         return EllipticalCapsule(center, rot, a, b, c, 2 * half)
     raise InvalidValueError("kind code", code, "0, 1, 2 or 3")

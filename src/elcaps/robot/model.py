@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -11,27 +10,13 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..errors import (
-    InvalidValueError,
-    MalformedURDFError,
-    NoCollisionGeometryError,
-    UnknownLinkError,
-    UnknownRobotError,
-)
-from .files import (
-    KNOWN_ROBOTS,
-    check_file,
-    default_package_dirs,
-    known_robot_paths,
-    parse_urdf_tree,
-)
-from .primitives import geometry_vertices
+from ..errors import InvalidValueError, UnknownLinkError, UnknownRobotError
+from . import configurations
+from .configurations import UNIT_NORM_TOLERANCE
+from .files import KNOWN_ROBOTS, check_file, default_package_dirs, known_robot_paths
+from .loading import MimicJointWarning, load_srdf, read_urdf
 
-UNIT_NORM_TOLERANCE = 1e-3
-"""A quaternion or (cos, sin) pair whose norm is within this of 1 is normalised; farther, rejected."""
-_EXACT = 2e-12  # |norm² - 1| below this counts as unit (Pinocchio's isNormalized default is 1e-12 on the norm)
-_UNIT_COMPLEX = ("JointModelRUBX", "JointModelRUBY", "JointModelRUBZ", "JointModelRevoluteUnboundedUnaligned")
-_SAMPLE_BLOCK = 65536  # configurations drawn per block by random_configurations
+__all__ = ["UNIT_NORM_TOLERANCE", "MimicJointWarning", "Robot", "load_robot"]
 
 
 @dataclass(eq=False)
@@ -74,19 +59,8 @@ class Robot:
 
     def __post_init__(self) -> None:
         # unit-norm coordinate groups (quaternions, (cos, sin) pairs), precomputed for check_configurations
-        groups = []
-        for j, joint in enumerate(self.model.joints):
-            kind, i = joint.shortname(), joint.idx_q
-            if kind == "JointModelFreeFlyer":
-                groups.append((self.model.names[j], "free-flyer quaternion", slice(i + 3, i + 7)))
-            elif kind == "JointModelSpherical":
-                groups.append((self.model.names[j], "spherical-joint quaternion", slice(i, i + 4)))
-            elif kind == "JointModelPlanar":
-                groups.append((self.model.names[j], "planar (cos, sin) pair", slice(i + 2, i + 4)))
-            elif kind in _UNIT_COMPLEX:
-                groups.append((self.model.names[j], "continuous-joint (cos, sin) pair", slice(i, i + 2)))
-        self._unit_groups = groups
-        self._unit_slices = [sl for _, _, sl in groups]
+        self._unit_groups = configurations.unit_groups(self.model)
+        self._unit_slices = [sl for _, _, sl in self._unit_groups]
 
     # -- geometry ------------------------------------------------------------------------------
     def __repr__(self) -> str:
@@ -170,50 +144,8 @@ class Robot:
         rows of ``random_configurations(100, s)`` (``--random 40`` is a prefix of
         ``--random 100``). Drawn in blocks, so memory stays bounded for large ``n``.
         """
-        if isinstance(n, (bool, np.bool_)) or not isinstance(n, (int, np.integer)) or n < 0:
-            raise InvalidValueError("number of configurations", n, "a non-negative integer")
-        if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise InvalidValueError("seed", seed, "a non-negative integer")
-        n = int(n)
-        rng = np.random.default_rng(int(seed))
-        plan = self._sampling_plan()
-        width = sum(k for _, _, k, _, _ in plan)
-        q = np.zeros((n, self.nq))
-        for start in range(0, n, _SAMPLE_BLOCK):
-            rows = q[start:start + _SAMPLE_BLOCK]
-            u = rng.random((len(rows), width))
-            for kind, i, k, lo, hi in plan:
-                w = u[:, :k]
-                u = u[:, k:]
-                if kind == "uniform":
-                    rows[:, i:i + k] = lo + (hi - lo) * w
-                elif kind == "angle":
-                    ang = 2.0 * np.pi * w[:, 0] - np.pi
-                    rows[:, i] = np.cos(ang)
-                    rows[:, i + 1] = np.sin(ang)
-                else:  # "quaternion": Shoemake, uniform on SO(3), stored (x, y, z, w)
-                    r1, r2 = np.sqrt(1.0 - w[:, 0]), np.sqrt(w[:, 0])
-                    t1, t2 = 2.0 * np.pi * w[:, 1], 2.0 * np.pi * w[:, 2]
-                    quat = np.column_stack([r1 * np.sin(t1), r1 * np.cos(t1), r2 * np.sin(t2), r2 * np.cos(t2)])
-                    rows[:, i:i + 4] = quat / np.linalg.norm(quat, axis=1, keepdims=True)
-        return q
-
-    def _sampling_plan(self) -> list[tuple[str, int, int, np.ndarray, np.ndarray]]:
-        """Per joint: (how, first q index written, uniforms consumed per configuration, lo, hi)."""
-        lo_all, hi_all = self.lower, self.upper
-        none = np.zeros(0)
-        plan = []
-        for joint in self.model.joints[1:]:
-            i, k, kind = joint.idx_q, joint.nq, joint.shortname()
-            if kind in ("JointModelFreeFlyer", "JointModelSpherical"):
-                plan.append(("quaternion", i + k - 4, 3, none, none))
-            elif kind == "JointModelPlanar" or kind in _UNIT_COMPLEX:
-                plan.append(("angle", i + k - 2, 1, none, none))
-            else:
-                lo = np.where(np.isfinite(lo_all[i:i + k]), lo_all[i:i + k], -np.pi)
-                hi = np.where(np.isfinite(hi_all[i:i + k]), hi_all[i:i + k], np.pi)
-                plan.append(("uniform", i, k, lo, hi))
-        return plan
+        plan = configurations.sampling_plan(self.model, self.lower, self.upper)
+        return configurations.random_configurations(plan, self.nq, n, seed)
 
     def check_configurations(self, q: object) -> tuple[np.ndarray, bool]:
         """Validate ``q`` (nq,) or (N, nq); return it as (N, nq) float64 and whether it was single.
@@ -229,87 +161,7 @@ class Robot:
         (including a zero quaternion) raises :class:`InvalidValueError` naming the joint, the
         configuration and the norm.
         """
-        if type(q) is np.ndarray and q.dtype == np.float64:
-            arr = q
-        else:
-            arr = self._numeric(q)
-        single = arr.ndim == 1
-        if single:
-            arr = arr.reshape(1, -1)
-        if arr.ndim != 2 or arr.shape[1] != self.nq:
-            got = (f"{arr.shape[-1]} values" if single else
-                   f"an array of shape {tuple(arr.shape)}")
-            raise InvalidValueError(
-                "q", q, f"a configuration of {self.nq} values (nq of {self.name}), as ({self.nq},) "
-                f"or (N, {self.nq}) for N configurations", shown=got)
-        if len(arr) == 1:  # one configuration: plain Python floats are cheaper than numpy calls
-            values = arr[0].tolist()
-            finite = math.isfinite(sum(values))  # nan and inf propagate through the sum
-        else:
-            values = None
-            with np.errstate(over="ignore", invalid="ignore"):
-                finite = math.isfinite(arr.sum())
-        if not finite and not np.all(np.isfinite(arr)):  # a huge finite sum can overflow: re-check
-            bad = tuple(int(x) for x in np.argwhere(~np.isfinite(arr))[0])
-            where = f"q[{bad[1]}]" if single else f"q[{bad[0]}, {bad[1]}]"
-            raise InvalidValueError("q", f"non-finite {where} = {arr[bad]}", "finite configuration values",
-                                    shown=f"non-finite {where} = {arr[bad]}")
-        if self._unit_slices:
-            arr = self._normalised(arr, single, values)
-        return arr, single
-
-    def _numeric(self, q: object) -> np.ndarray:
-        """``q`` as float64, refusing anything that is not numbers (strings, booleans, objects)."""
-        try:
-            raw = np.asarray(q)
-        except (TypeError, ValueError):  # ragged nesting
-            raw = None
-        if raw is None or raw.dtype.kind not in "iuf":
-            preview = repr(q)
-            preview = preview if len(preview) <= 60 else preview[:57] + "..."
-            raise InvalidValueError("q", q, f"numbers: a configuration of {self.nq} values (nq of {self.name}) "
-                                    f"or an (N, {self.nq}) array", shown=preview)
-        return raw.astype(np.float64, copy=False)
-
-    def _normalised(self, arr: np.ndarray, single: bool, values: list[float] | None) -> np.ndarray:
-        """``arr`` (N, nq) with its unit-norm groups checked, and normalised on a copy if needed.
-
-        ``values`` is ``arr[0].tolist()`` when N = 1 (the cheap path), else None.
-        """
-        if values is not None:
-            n2 = []
-            unit = True
-            for sl in self._unit_slices:
-                total = 0.0
-                for x in values[sl]:
-                    total += x * x
-                n2.append(total)
-                unit = unit and abs(total - 1.0) <= _EXACT
-            if unit:
-                return arr
-            sq = np.array(n2)[None, :]
-        else:
-            sq = np.empty((len(arr), len(self._unit_slices)))
-            for g, sl in enumerate(self._unit_slices):
-                part = arr[:, sl]
-                np.einsum("ij,ij->i", part, part, out=sq[:, g])
-            if len(arr) == 0 or np.abs(sq - 1.0).max() <= _EXACT:
-                return arr
-        norm = np.sqrt(sq)
-        bad = np.abs(norm - 1.0) > UNIT_NORM_TOLERANCE
-        if bad.any():
-            k, g = (int(x) for x in np.argwhere(bad)[0])
-            name, what, sl = self._unit_groups[g]
-            where = "" if single else f"configuration {k}, "
-            raise InvalidValueError(
-                "q", float(norm[k, g]),
-                f"a unit {what} (norm within {UNIT_NORM_TOLERANCE:g} of 1, which elcaps normalises; "
-                "Pinocchio's convention)",
-                shown=f"{where}joint {name!r} {what} q[{sl.start}:{sl.stop}] has norm {norm[k, g]:.6g}")
-        out = arr.copy()
-        for g, sl in enumerate(self._unit_slices):
-            out[:, sl] /= norm[:, g:g + 1]
-        return out
+        return configurations.check_configurations(q, self.nq, self.name, self._unit_groups, self._unit_slices)
 
     # -- kinematics (reference implementation through Pinocchio) -------------------------------
     def link_placements(self, q: np.ndarray) -> dict[str, pin.SE3]:
@@ -397,116 +249,13 @@ def load_robot(
     urdf = check_file(urdf, "URDF file")
     srdf_path = check_file(srdf, "SRDF file") if srdf is not None else None
     dirs = [str(Path(d)) for d in (package_dirs or [])] + default_package_dirs()
-
-    link_parent, joint_type = parse_urdf_tree(urdf, dirs)
-    try:
-        root_joint = [pin.JointModelFreeFlyer()] if ff else []
-        # relative mesh paths are resolved against the URDF's folder, as the URDF spec intends
-        model, collision = _build_models(urdf, root_joint, [str(urdf.parent), *dirs], bool(mimic))
-    except (RuntimeError, ValueError) as exc:
-        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise MalformedURDFError(str(urdf), reason) from None
-    vertices: dict[str, list[np.ndarray]] = {}
-    geometries: dict[str, list[int]] = {}
-    frame_ids: dict[str, int] = {}
-    for gid, geom in enumerate(collision.geometryObjects):
-        frame = model.frames[geom.parentFrame]
-        link = frame.name
-        frame_ids[link] = geom.parentFrame
-        # geometry placement is relative to the parent joint; express the vertices in the link frame
-        link_from_geom = frame.placement.inverse() * geom.placement
-        local = geometry_vertices(geom.geometry)
-        verts = local @ link_from_geom.rotation.T + link_from_geom.translation
-        vertices.setdefault(link, []).append(verts)
-        geometries.setdefault(link, []).append(gid)
-    links = [link for link in link_parent if link in vertices]
-    if not links:
-        raise NoCollisionGeometryError(str(urdf), _count_visual_links(urdf))
-    merged = {}
-    for link in links:
-        arr = np.ascontiguousarray(np.vstack(vertices[link]))
-        arr.flags.writeable = False
-        merged[link] = arr
+    read = read_urdf(urdf, bool(ff), dirs, bool(mimic))
     robot = Robot(
-        name=name, urdf_path=urdf, srdf_path=srdf_path, model=model, collision_model=collision,
-        links=links, link_parent=link_parent, link_joint_type=joint_type, frame_ids=frame_ids,
-        _vertices=merged, _geometries=geometries, accept_srdf=bool(accept_srdf),
+        name=name, urdf_path=urdf, srdf_path=srdf_path, model=read.model, collision_model=read.collision_model,
+        links=read.links, link_parent=read.link_parent, link_joint_type=read.link_joint_type,
+        frame_ids=read.frame_ids, _vertices=read.vertices, _geometries=read.geometries,
+        accept_srdf=bool(accept_srdf),
     )
     if srdf_path is not None:
-        _load_srdf(robot, srdf_path)
+        load_srdf(robot, srdf_path)
     return robot
-
-
-def _load_srdf(robot: Robot, srdf_path: Path) -> None:
-    """Check the SRDF against the robot (may raise), warn once if unsafe, load its reference states."""
-    import warnings
-
-    from .srdf import SRDFNameWarning
-    from .structure import srdf_checks
-
-    rejected: Exception | None = None
-    try:  # first: the unsafe-pair check looks at the reference postures (structure.reference_contacts)
-        pin.loadReferenceConfigurations(robot.model, str(srdf_path), False)
-    except (RuntimeError, ValueError) as exc:
-        rejected = exc
-    srdf_checks(robot, srdf_path, stacklevel=4)  # MalformedSRDFError for a broken or foreign file
-    if rejected is not None:
-        exc = rejected
-        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        warnings.warn(f"{srdf_path}: Pinocchio rejected its group states ({reason}); no reference "
-                      f"configurations loaded, its disabled pairs are still used", SRDFNameWarning, stacklevel=4)
-
-
-class MimicJointWarning(UserWarning):
-    """A URDF ``<mimic>`` joint loaded otherwise than Pinocchio's ``mimic=True`` would (see load_robot)."""
-
-
-def _build_models(urdf: Path, root_joint: list, package_dirs: list[str], mimic: bool
-                  ) -> tuple[pin.Model, pin.GeometryModel]:
-    """Pinocchio model and collision model of ``urdf``, mimic joints as :func:`load_robot` documents."""
-    import warnings
-
-    if mimic:
-        frozen = _fixed_mimics(urdf)
-        if frozen:
-            warnings.warn(f"{urdf.name}: fixed joints carry a <mimic> of a moving joint; the URDF declares them "
-                          f"fixed, so their links do not follow the primary (Pinocchio 4.1 cannot build them as "
-                          f"mimics here): {', '.join(frozen)}", MimicJointWarning, stacklevel=4)
-    try:
-        model = pin.buildModelFromUrdf(str(urdf), *root_joint, mimic=mimic)
-    except (RuntimeError, ValueError) as exc:
-        if not mimic or "mimic" not in str(exc).lower():
-            raise
-        model = pin.buildModelFromUrdf(str(urdf), *root_joint)
-        warnings.warn(f"{urdf.name}: Pinocchio cannot build its mimic joints ({str(exc).splitlines()[0]}); "
-                      f"they are loaded as independent joints with their own coordinates: "
-                      f"{', '.join(_mimic_joint_names(urdf))}", MimicJointWarning, stacklevel=4)
-    collision = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.COLLISION, package_dirs=package_dirs)
-    return model, collision
-
-
-def _fixed_mimics(urdf: Path) -> list[str]:
-    """Names of the fixed joints of ``urdf`` that carry a ``<mimic>`` of a moving joint."""
-    import xml.etree.ElementTree as ET
-
-    joints = ET.parse(urdf).getroot().findall("joint")  # parse_urdf_tree has already checked the XML
-    kinds = {j.get("name"): j.get("type") for j in joints}
-    return [j.get("name", "") for j in joints if j.get("type") == "fixed" and j.find("mimic") is not None
-            and kinds.get(j.find("mimic").get("joint")) in ("revolute", "continuous", "prismatic")]
-
-
-def _mimic_joint_names(urdf: Path) -> list[str]:
-    """Names of the joints of ``urdf`` that carry a ``<mimic>``."""
-    import xml.etree.ElementTree as ET
-
-    return [j.get("name", "") for j in ET.parse(urdf).getroot().findall("joint") if j.find("mimic") is not None]
-
-
-def _count_visual_links(urdf: Path) -> int:
-    """How many links of ``urdf`` have ``<visual>`` elements (for the no-collision message)."""
-    import xml.etree.ElementTree as ET
-
-    try:
-        return sum(1 for link in ET.parse(urdf).getroot().findall("link") if link.find("visual") is not None)
-    except ET.ParseError:
-        return 0

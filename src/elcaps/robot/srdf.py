@@ -157,6 +157,39 @@ class SRDFNameWarning(UserWarning):
     """An SRDF names links or joints the robot does not have; those entries were ignored."""
 
 
+_WARNED: set[tuple[str, type[Warning], str]] = set()
+"""(resolved file, category, message) of the SRDF warnings already shown in this process."""
+
+
+def warn_once(srdf_path: str | os.PathLike, message: str, category: type[Warning], stacklevel: int = 2) -> None:
+    """``warnings.warn`` once per (file, category, message) per process.
+
+    Every :func:`load_robot` of a robot re-checks its SRDF, so without this a process that loads
+    Talos a thousand times says the same thing a thousand times. A filter that asks for every
+    occurrence (``"always"`` or ``"error"``, e.g. ``pytest.warns`` or ``-W error``) is obeyed
+    each time; one that hides the warning (``"ignore"``) does not count it as shown.
+    ``stacklevel`` counts from the caller of this function.
+    """
+    action = _filter_action(message, category)
+    key = (str(Path(srdf_path).resolve()), category, message)
+    if action == "ignore" or (action not in ("always", "error") and key in _WARNED):
+        return
+    if action not in ("always", "error"):
+        _WARNED.add(key)
+    warnings.warn(message, category, stacklevel=stacklevel + 1)
+
+
+def _filter_action(message: str, category: type[Warning]) -> str:
+    """The action of the first filter in ``warnings.filters`` that matches (module-specific filters
+    are passed over: they decide inside ``warnings.warn``)."""
+    for action, msg, cat, mod, lineno in warnings.filters:
+        if mod is not None or lineno:
+            continue
+        if issubclass(category, cat) and (msg is None or msg.match(message)):
+            return str(action)
+    return str(warnings.defaultaction)  # type: ignore[attr-defined]
+
+
 # -- what is known about shipped SRDFs ----------------------------------------------------------
 #: Audits of SRDF files, keyed by the SHA-256 of the file's bytes: {pair: collision rate} of the
 #: pairs the file switches off that collide on the meshes. Measured with
@@ -230,7 +263,7 @@ def warn_if_unsafe(srdf_path: str | Path, stacklevel: int = 3, kept_active: bool
         else:
             tail = (f"the SRDF was accepted (accept_srdf), so their collisions are missed. Generate pairs with "
                     f"`elcaps pairs {entry['robot']} --srdf-out FILE` instead.")
-        warnings.warn(head + tail, UnsafeSRDFWarning, stacklevel=stacklevel)
+        warn_once(srdf_path, head + tail, UnsafeSRDFWarning, stacklevel=stacklevel)
     return bad
 
 

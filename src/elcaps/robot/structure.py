@@ -7,7 +7,6 @@ sampled matrix with MoveIt's reasons is :mod:`elcaps.collision_matrix`.
 
 from __future__ import annotations
 
-import warnings
 import weakref
 from collections.abc import Iterable
 from pathlib import Path
@@ -23,6 +22,7 @@ from .srdf import (
     read_disabled_pairs,
     read_group_state_joints,
     warn_if_unsafe,
+    warn_once,
     written_by_elcaps,
 )
 
@@ -164,7 +164,7 @@ def reference_contacts(robot: Robot, pairs: Iterable[Pair]) -> set[Pair]:
     reports it as "in contact by design". Coal on the meshes through Pinocchio, cached per robot
     and pair. A robot without reference postures has none.
     """
-    pairs = [tuple(p) for p in pairs]
+    pairs = [(a, b) for a, b in pairs]
     refs = robot.reference_configurations()
     if not pairs or not refs:
         return set()
@@ -173,7 +173,7 @@ def reference_contacts(robot: Robot, pairs: Iterable[Pair]) -> set[Pair]:
     if todo:
         from .mesh_oracle import MeshOracle
 
-        hit = MeshOracle(robot, todo).collisions(np.stack(list(refs.values()))).any(axis=0)
+        hit = np.asarray(MeshOracle(robot, todo).collisions(np.stack(list(refs.values()))).any(axis=0))
         cache.update({p: bool(h) for p, h in zip(todo, hit, strict=True)})
     return {p for p in pairs if cache[p]}
 
@@ -292,6 +292,6 @@ def check_srdf(robot: Robot, srdf_path: str | Path | None = None, stacklevel: in
         if unknown_joints:
             parts.append(f"group states with unknown joints ({', '.join(unknown_joints[:6])}"
                          f"{' …' if len(unknown_joints) > 6 else ''}); those values were ignored")
-        warnings.warn(f"{path} does not match {robot.name}: " + "; ".join(parts), SRDFNameWarning,
-                      stacklevel=stacklevel)
+        warn_once(path, f"{path} does not match {robot.name}: " + "; ".join(parts), SRDFNameWarning,
+                  stacklevel=stacklevel)
     return {"unknown_links": unknown, "unknown_joints": unknown_joints}

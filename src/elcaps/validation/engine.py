@@ -153,7 +153,7 @@ def measure(s: Setup, Q: np.ndarray, start: int = 0, progress: bool = False) -> 
         shape_hit = d <= 0.0
         shape_any[:, f] = shape_hit.any(axis=1)
         out[f"{name}.counts"] = confusion(mesh_hit, shape_hit)
-        out[f"{name}.config_counts"] = confusion(mesh_hit.any(axis=1)[:, None], shape_any[:, f:f + 1])[0]
+        out[f"{name}.config_counts"] = confusion(np.asarray(mesh_hit.any(axis=1))[:, None], shape_any[:, f:f + 1])[0]
         out[f"{name}.shape_hits"] = shape_hit.sum(axis=0).astype(np.int64)
         dh, dm = d[:k_dist], d[:k_mesh]
         out[f"cat.{name}.hull_gaps"] = (dh - hull_d)[hull_d > 0.0]

@@ -59,7 +59,7 @@ def always_overlapping_pairs(robot: Any, body: Any, Q: np.ndarray, mesh_hits: np
     if shape.shape != expected:
         raise InvalidValueError("shape_hits", shape.shape, f"a bool array of shape {expected} (configurations, pairs)")
     share = shape.mean(axis=0)
-    never = ~mesh.any(axis=0)
+    never = ~np.asarray(mesh.any(axis=0))
     rows = [{"pair": list(pairs[k]), "overlap": float(share[k])}
             for k in np.argsort(-share, kind="stable") if never[k] and share[k] >= fraction]
     return rows

@@ -129,8 +129,8 @@ def switched_off_collisions(robot: Robot, active: list[tuple[str, str]], Q: np.n
     counts = hit.sum(axis=0)
     every = np.array([in_contact_by_design(int(k), len(Q)) for k in counts], dtype=bool)  # ≥ 99.9 % of samples
     by_design = plan.static | every
-    rest = hit[:, ~by_design].any(axis=1) if (~by_design).any() else np.zeros(len(Q), dtype=bool)
-    design_any = hit[:, by_design].any(axis=1) if by_design.any() else np.zeros(len(Q), dtype=bool)
+    rest = np.asarray(hit[:, ~by_design].any(axis=1))  # (N,) False where no pair is in the group
+    design_any = np.asarray(hit[:, by_design].any(axis=1))
     result = SwitchedOffPairs(pairs=plan.pairs, collisions=counts.astype(np.int64), by_design=by_design,
                               rest_configs=int(rest.sum()), by_design_configs=int(design_any.sum()),
                               samples=len(Q))

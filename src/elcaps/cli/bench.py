@@ -6,15 +6,16 @@ import argparse
 import sys
 
 from .common import (
-    SHIPPED_HELP,
+    add_exact_argument,
     add_json_argument,
+    add_model_argument,
     add_robot_argument,
+    add_seed_argument,
     format_table,
     load_robot_from_args,
     model_file,
     positive_int,
     print_json,
-    seed,
 )
 
 
@@ -31,16 +32,14 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="configurations of the coal rows and of the single-call rows (default: 200)")
     p.add_argument("--mesh-distance-samples", type=positive_int, default=3,
                    help="configurations of coal computeDistances on the meshes (~0.2 s each on Talos; default: 3)")
-    p.add_argument("--seed", type=seed, default=0, help="seed of the configurations, an integer >= 0 (default: 0)")
+    add_seed_argument(p, "seed of the configurations, an integer >= 0 (default: 0)")
     p.add_argument("--capsules", default=None, metavar="FILE",
                    help="circular-capsule model (default: fit shapes=capsule, one capsule per link)")
-    p.add_argument("--model", default=None, metavar="FILE",
-                   help="second model for the elcaps/coal rows on other shapes (default: fit shapes=auto, one "
-                        "shape per link)" + SHIPPED_HELP)
-    p.add_argument("--exact", choices=("hulls", "meshes"), default=None,
-                   help="instead: in_collision with the exact tier against coal computeCollisions on the meshes "
-                        "(auto fit, one shape per link, or --model), on all configurations and on those free on "
-                        "the meshes, with the speed-ups and the issue-15 targets")
+    add_model_argument(p, "second model for the elcaps/coal rows on other shapes (default: fit shapes=auto, one "
+                          "shape per link)")
+    add_exact_argument(p, "instead: in_collision with the exact tier against coal computeCollisions on the meshes "
+                          "(auto fit, one shape per link, or --model), on all configurations and on those free on "
+                          "the meshes, with the speed-ups and the issue-15 targets")
     p.add_argument("--coal-samples", type=positive_int, default=1000,
                    help="with --exact: configurations coal runs on, of each kind (default: 1000)")
     p.add_argument("--free-samples", type=positive_int, default=2000,

@@ -3,24 +3,24 @@
 from __future__ import annotations
 
 import argparse
-import sys
 
 import numpy as np
 
 from .common import (
-    SHIPPED_HELP,
-    add_configuration_arguments,
+    add_exact_argument,
     add_json_argument,
+    add_model_argument,
     add_robot_argument,
-    configurations_from_args,
+    add_seed_argument,
+    body_from_args,
     format_table,
     load_robot_from_args,
     model_file,
     non_negative_float,
     positive_int,
     print_json,
-    seed,
 )
+from .configurations import add_configuration_arguments, configurations_from_args
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -29,21 +29,19 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Check configurations of ROBOT with a fitted body model: the signed distance of every "
                     "active link pair (metres, negative = penetration) and whether any pair collides.")
     add_robot_argument(p)
-    p.add_argument("--model", default=None, metavar="FILE",
-                   help="model file (elcaps.model/1); default: fit one now (shapes=auto)" + SHIPPED_HELP)
+    add_model_argument(p)
     group = p.add_mutually_exclusive_group()
     add_configuration_arguments(p, group)
     group.add_argument("--random", type=positive_int, default=None, metavar="N",
                        help="N random configurations within the joint limits (default: 5)")
-    p.add_argument("--seed", type=seed, default=0, help="seed of --random, an integer >= 0 (default: 0)")
+    add_seed_argument(p, "seed of --random, an integer >= 0 (default: 0)")
     p.add_argument("--method", choices=("exact", "paper"), default="exact",
                    help="collision decision: exact distances (default) or the paper's test")
     p.add_argument("--cutoff", type=non_negative_float, default=None, metavar="METRES",
                    help="report min(distance, METRES), METRES >= 0: pairs farther apart are not computed "
                         "exactly")
-    p.add_argument("--exact", choices=("hulls", "meshes"), default=None,
-                   help="decide the pairs the shapes cannot clear on each geometry's convex hull or on the "
-                        "meshes (coal); default: the shapes alone")
+    add_exact_argument(p, "decide the pairs the shapes cannot clear on each geometry's convex hull or on the "
+                          "meshes (coal); default: the shapes alone")
     add_json_argument(p)
     p.set_defaults(func=run)
 
@@ -69,7 +67,6 @@ def active_pairs(robot, body, args: argparse.Namespace) -> tuple[list[tuple[str,
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..body import BodyModel
     from ..check.checker import Checker
 
     robot = load_robot_from_args(args)
@@ -77,17 +74,7 @@ def run(args: argparse.Namespace) -> int:
     if q is None:
         q = robot.random_configurations(5 if args.random is None else args.random, seed=args.seed)
     q, _ = robot.check_configurations(q)  # bad input fails before any fitting
-    if args.model:
-        body = BodyModel.load(model_file(args.model, robot), robot_links=robot.links)
-    else:
-        from ..fitting import fit
-
-        if not args.json:
-            print(f"fitting {robot.name} (use --model FILE to skip this)...", file=sys.stderr)
-            if robot.srdf_path is None and args.srdf is None:
-                print(f"hint: {robot.name} has no SRDF; write one with 'elcaps pairs {args.robot} --srdf-out "
-                      f"{robot.name}.srdf' and pass it with --srdf", file=sys.stderr)
-        body = fit(robot)
+    body = body_from_args(args, robot, hint=True)
     pairs, source = active_pairs(robot, body, args)
     if sorted(pairs) != sorted(map(tuple, body.pairs)):
         body = body.with_pairs(pairs)

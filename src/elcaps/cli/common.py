@@ -5,67 +5,62 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import re
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .._io import OutputPathError, probe_writable_folder, to_jsonable
+from .configurations import parse_q_tokens, read_q_file, state_configuration
 
 if TYPE_CHECKING:
+    from ..body import BodyModel
     from ..robot.model import Robot
 
 __all__ = [
     "OutputPathError", "check_output_dir", "check_output_file", "finite_float", "non_negative_float",
-    "non_negative_int", "positive_float", "positive_int", "seed",
+    "non_negative_int", "parse_q_tokens", "positive_float", "positive_int", "read_q_file", "seed",
+    "state_configuration",
 ]
 
 
 # -- argparse ``type=`` functions: one rule per kind of value, one message per rule ---------------
 # argparse prints "elcaps CMD: error: argument --FLAG: <message>", so the flag is named as typed.
-def _integer(text: str, expected: str) -> int:
+def _integer(text: str, expected: str, low: int) -> int:
+    """``text`` as an integer >= ``low``, else argparse's error ``expected {expected}, got 'text'``."""
     try:
-        return int(text.strip())
+        value = int(text.strip())
     except (ValueError, AttributeError):
-        raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
+        value = low - 1
+    if value < low:
+        raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
+    return value
 
 
 def positive_int(text: str) -> int:
     """An integer >= 1 (counts of samples, configurations, shapes)."""
-    expected = "a positive integer (1, 2, ...)"
-    value = _integer(text, expected)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
-    return value
+    return _integer(text, "a positive integer (1, 2, ...)", 1)
 
 
 def non_negative_int(text: str) -> int:
     """An integer >= 0 (rounds, optional counts)."""
-    expected = "a non-negative integer (0, 1, 2, ...)"
-    value = _integer(text, expected)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
-    return value
+    return _integer(text, "a non-negative integer (0, 1, 2, ...)", 0)
 
 
 def seed(text: str) -> int:
     """A random seed: an integer >= 0 (numpy's rule for ``default_rng`` seeds)."""
-    expected = "a non-negative integer seed (numpy's rule)"
-    value = _integer(text, expected)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
-    return value
+    return _integer(text, "a non-negative integer seed (numpy's rule)", 0)
 
 
-def _float(text: str, expected: str) -> float:
+def _float(text: str, expected: str, accept: Callable[[float], bool] = math.isfinite) -> float:
+    """``text`` as a finite float that ``accept``s, else argparse's error naming ``expected``."""
     try:
         value = float(text)
     except (ValueError, TypeError):
-        raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
-    if not math.isfinite(value):
+        value = math.nan
+    if not (math.isfinite(value) and accept(value)):
         raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
     return value
 
@@ -77,184 +72,12 @@ def finite_float(text: str) -> float:
 
 def non_negative_float(text: str) -> float:
     """A finite number >= 0 (metres of margin, cutoff)."""
-    expected = "a finite number >= 0"
-    value = _float(text, expected)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
-    return value
+    return _float(text, "a finite number >= 0", lambda v: v >= 0)
 
 
 def positive_float(text: str) -> float:
     """A finite number > 0 (steps)."""
-    expected = "a finite number > 0"
-    value = _float(text, expected)
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
-    return value
-
-
-def parse_configuration(text: str, robot: Robot, flag: str = "--q") -> np.ndarray:
-    """A ``--q`` value, comma-separated numbers, as a checked (nq,) configuration of ``robot``.
-
-    Raises :class:`~elcaps.errors.InvalidValueError` naming ``flag`` when a value is not a finite
-    number or the count is not ``robot.nq`` ("needs 9 values (nq of panda), got 3").
-    """
-    from ..errors import InvalidValueError
-
-    parts = [v for v in text.replace(" ", "").split(",") if v != ""]
-    expected = f"{robot.nq} comma-separated numbers (nq of {robot.name})"
-    try:
-        values = np.array([float(v) for v in parts], dtype=np.float64)
-    except ValueError:
-        raise InvalidValueError(flag, text, expected) from None
-    if len(values) != robot.nq:
-        raise InvalidValueError(flag, text, f"{expected}; got {len(values)} value{'s' * (len(values) != 1)}")
-    if not np.all(np.isfinite(values)):
-        raise InvalidValueError(flag, text, f"{expected}, all finite")
-    return values
-
-
-# -- configurations: --q (numbers or joint=value), --state, --q-file -------------------------------
-NEGATIVE_VECTOR = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?(,.*)?$")
-"""A token such as ``-0.1,0.2`` that argparse must read as a value, not as an option."""
-
-
-def accept_negative_vectors(parser: argparse.ArgumentParser) -> None:
-    """Let ``--q -0.1,0.2,...`` through without the ``=`` (argparse only knows ``-0.1`` alone)."""
-    parser._negative_number_matcher = NEGATIVE_VECTOR
-
-
-def add_configuration_arguments(parser: argparse.ArgumentParser, group=None, q_file: bool = True) -> None:
-    """``--q`` (numbers or ``joint=value`` tokens), ``--state NAME`` and, optionally, ``--q-file FILE``."""
-    target = group if group is not None else parser
-    target.add_argument("--q", nargs="+", default=None, metavar="Q",
-                        help="one configuration: nq comma-separated numbers in Pinocchio order "
-                             "(--q -0.1,0.2,... works), or joint=value tokens by joint name, the other joints "
-                             "at neutral (--q arm_left_4_joint=-1.2 arm_right_4_joint=-1.2)")
-    target.add_argument("--state", default=None, metavar="NAME",
-                        help="a named configuration of the SRDF (e.g. half_sitting for talos)")
-    if q_file:
-        target.add_argument("--q-file", default=None, metavar="FILE",
-                            help="configurations, one a row: a .npy array (N, nq) or a .csv of numbers "
-                                 "(# comments allowed)")
-    accept_negative_vectors(parser)
-
-
-def _joint_columns(robot: Robot) -> dict[str, tuple[int, int, str]]:
-    """Joint name -> (idx_q, nq, Pinocchio short name) for the robot's joints (the universe left out)."""
-    model = robot.model
-    return {model.names[j]: (model.joints[j].idx_q, model.joints[j].nq, model.joints[j].shortname())
-            for j in range(1, model.njoints)}
-
-
-def parse_joint_values(tokens: Sequence[str], robot: Robot, flag: str = "--q") -> np.ndarray:
-    """``joint=value`` tokens as a (nq,) configuration, the other joints at neutral.
-
-    A value is the joint's angle (radians) or position (metres); a continuous joint's angle is
-    stored as (cos, sin). Raises :class:`~elcaps.errors.InvalidValueError` naming the bad joint and
-    listing the valid ones, or naming a value that is not a finite number.
-    """
-    from ..errors import InvalidValueError
-
-    columns = _joint_columns(robot)
-    one_dof = [n for n, (_, nq, kind) in columns.items() if nq == 1 or kind.startswith("JointModelRUB")
-               or kind == "JointModelRevoluteUnboundedUnaligned"]
-    q = robot.neutral().copy()
-    seen: set[str] = set()
-    for token in tokens:
-        name, _, text = token.partition("=")
-        name = name.strip()
-        if name not in columns:
-            raise InvalidValueError(f"{flag} joint", name, f"a joint of {robot.name}: " + ", ".join(one_dof))
-        if name not in one_dof:
-            raise InvalidValueError(f"{flag} joint", name, f"a joint with one coordinate ({columns[name][2]} "
-                                    "takes a whole vector: give all nq numbers instead)")
-        if name in seen:
-            raise InvalidValueError(f"{flag} joint", name, "each joint once")
-        seen.add(name)
-        try:
-            value = float(text)
-        except ValueError:
-            value = math.nan
-        if not math.isfinite(value):
-            raise InvalidValueError(f"{flag} {name}", text, "a finite number (radians or metres)")
-        i, nq, _ = columns[name]
-        if nq == 1:
-            q[i] = value
-        else:
-            q[i], q[i + 1] = math.cos(value), math.sin(value)
-    return q
-
-
-def parse_q_tokens(tokens: Sequence[str] | str, robot: Robot, flag: str = "--q") -> np.ndarray:
-    """A ``--q`` value: numbers (comma- or space-separated, nq of them) or ``joint=value`` tokens."""
-    from ..errors import InvalidValueError
-
-    if isinstance(tokens, str):
-        tokens = [tokens]
-    named = ["=" in t for t in tokens]
-    if all(named):
-        return parse_joint_values(tokens, robot, flag)
-    if any(named):
-        raise InvalidValueError(flag, " ".join(tokens), "either nq numbers or joint=value tokens, not both")
-    return parse_configuration(",".join(tokens), robot, flag)
-
-
-def state_configuration(robot: Robot, name: str, flag: str = "--state") -> np.ndarray:
-    """The SRDF's named configuration ``name`` (nq,); the error lists the states there are."""
-    from ..errors import InvalidValueError
-
-    states = robot.reference_configurations()
-    if name not in states:
-        if robot.srdf_path is not None:
-            where = f"a state of {robot.srdf_path.name}: " + (", ".join(states) or "(it names none)")
-        else:
-            where = f"a state of the SRDF ({robot.name} has no SRDF: pass --srdf FILE)"
-        raise InvalidValueError(flag, name, where)
-    return states[name]
-
-
-def read_q_file(path: str, robot: Robot, flag: str = "--q-file") -> np.ndarray:
-    """Configurations (N, nq) from a ``.npy`` array or a ``.csv`` of numbers, one configuration a row."""
-    from ..errors import InvalidValueError, RobotFileNotFoundError
-
-    p = Path(path)
-    if not p.is_file():
-        raise RobotFileNotFoundError(str(path), "configuration file")
-    expected = f"(N, {robot.nq}) numbers, one configuration of {robot.name} a row"
-    try:
-        if p.suffix.lower() == ".npy":
-            arr = np.load(p, allow_pickle=False)
-        elif p.suffix.lower() in (".csv", ".txt"):
-            arr = np.loadtxt(p, delimiter=",", comments="#", ndmin=2, dtype=np.float64)
-        else:
-            raise InvalidValueError(flag, path, "a .npy or .csv file")
-    except (ValueError, OSError) as exc:
-        raise InvalidValueError(flag, path, f"{expected} ({' '.join(str(exc).split())[:80]})") from None
-    if arr.dtype.kind not in "iuf":
-        raise InvalidValueError(flag, path, f"{expected}, not {arr.dtype}")
-    arr = np.atleast_2d(np.asarray(arr, dtype=np.float64))
-    if arr.ndim != 2 or arr.shape[1] != robot.nq or arr.shape[0] == 0:
-        raise InvalidValueError(flag, path, f"{expected}; got shape {tuple(arr.shape)}")
-    if not np.all(np.isfinite(arr)):
-        raise InvalidValueError(flag, path, f"{expected}, all finite")
-    return arr
-
-
-def configurations_from_args(robot: Robot, args: argparse.Namespace) -> np.ndarray | None:
-    """(N, nq) from ``--q`` / ``--state`` / ``--q-file`` (whichever was given), or None."""
-    if getattr(args, "q", None) is not None:
-        return parse_q_tokens(args.q, robot)[None, :]
-    if getattr(args, "state", None) is not None:
-        return state_configuration(robot, args.state)[None, :]
-    if getattr(args, "q_file", None) is not None:
-        return read_q_file(args.q_file, robot)
-    return None
-
-
-def joint_names(robot: Robot) -> list[str]:
-    """Names of the robot's joints in Pinocchio order (the universe left out)."""
-    return list(robot.model.names[1:])
+    return _float(text, "a finite number > 0", lambda v: v > 0)
 
 
 def check_output_file(path: str, flag: str) -> Path:
@@ -326,6 +149,24 @@ def add_robot_argument(parser: argparse.ArgumentParser, optional: bool = False, 
 
 
 SHIPPED_HELP = "; 'shipped': the model elcaps ships for talos, g1, panda, ur5"
+MODEL_HELP = "model file (elcaps.model/1); default: fit one now (shapes=auto)"
+EXACT_TIERS = ("hulls", "meshes")
+"""The ``--exact`` choices: the exact tier on each geometry's convex hull, or coal on the meshes."""
+
+
+def add_model_argument(parser: argparse.ArgumentParser, help: str = MODEL_HELP) -> None:
+    """``--model FILE`` (or ``shipped``, see :func:`model_file`); ``help`` gets :data:`SHIPPED_HELP` appended."""
+    parser.add_argument("--model", default=None, metavar="FILE", help=help + SHIPPED_HELP)
+
+
+def add_seed_argument(parser: argparse.ArgumentParser, help: str, metavar: str | None = None) -> None:
+    """``--seed`` (an integer >= 0, default 0)."""
+    parser.add_argument("--seed", type=seed, default=0, metavar=metavar, help=help)
+
+
+def add_exact_argument(parser: argparse.ArgumentParser, help: str, default: str | None = None) -> None:
+    """``--exact hulls|meshes`` (:data:`EXACT_TIERS`)."""
+    parser.add_argument("--exact", choices=EXACT_TIERS, default=default, help=help)
 
 
 def model_file(value: str, robot: Robot) -> str:
@@ -348,11 +189,30 @@ def srdf_hint(robot: Robot, args: argparse.Namespace) -> None:
               f"{robot.name}.srdf' and pass it with --srdf", file=sys.stderr)
 
 
-def load_robot_from_args(args: argparse.Namespace):
+def load_robot_from_args(args: argparse.Namespace) -> Robot:
+    """The robot of ``ROBOT``, ``--package-dir``, ``--srdf`` and ``--accept-srdf``."""
     from ..robot.model import load_robot
 
     return load_robot(args.robot, package_dirs=args.package_dir, srdf=args.srdf,
                       accept_srdf=bool(getattr(args, "accept_srdf", False)))
+
+
+def body_from_args(args: argparse.Namespace, robot: Robot, hint: bool = False) -> BodyModel:
+    """The ``--model`` file, or ``fit(robot)`` now with a "fitting ..." line on stderr (not with ``--json``).
+
+    ``hint``: also :func:`srdf_hint` before fitting a robot without an SRDF.
+    """
+    from ..body import BodyModel
+
+    if args.model:
+        return BodyModel.load(model_file(args.model, robot), robot_links=robot.links)
+    from ..fitting import fit
+
+    if not getattr(args, "json", False):
+        print(f"fitting {robot.name} (use --model FILE to skip this)...", file=sys.stderr)
+        if hint:
+            srdf_hint(robot, args)
+    return fit(robot)
 
 
 def print_json(obj: dict[str, Any]) -> None:

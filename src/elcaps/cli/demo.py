@@ -9,7 +9,15 @@ from typing import Any
 
 import numpy as np
 
-from .common import add_json_argument, check_output_dir, format_table, positive_int, print_json, seed
+from .common import (
+    add_exact_argument,
+    add_json_argument,
+    add_seed_argument,
+    check_output_dir,
+    format_table,
+    positive_int,
+    print_json,
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -18,12 +26,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--samples", type=positive_int, default=10_000, help="configurations checked in one batch (10000)")
     p.add_argument("--validate-samples", type=positive_int, default=1000,
                    help="configurations compared with coal on the meshes (1000)")
-    p.add_argument("--seed", type=seed, default=0, help="seed of the random configurations, an integer >= 0")
+    add_seed_argument(p, "seed of the random configurations, an integer >= 0")
     p.add_argument("--out", default="elcaps-demo", metavar="DIR",
                    help="folder for the fitted model and the picture (default: ./elcaps-demo)")
-    p.add_argument("--exact", choices=("hulls", "meshes"), default="hulls",
-                   help="exact tier for the pairs the shapes cannot clear: each geometry's convex hull (default) "
-                        "or coal on the meshes")
+    add_exact_argument(p, "exact tier for the pairs the shapes cannot clear: each geometry's convex hull (default) "
+                          "or coal on the meshes", default="hulls")
     p.add_argument("--no-picture", action="store_true", help="skip the picture")
     add_json_argument(p)
     p.set_defaults(func=run)

@@ -3,16 +3,15 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from typing import Any
 
 from .common import (
-    SHIPPED_HELP,
     add_json_argument,
+    add_model_argument,
     add_robot_argument,
+    body_from_args,
     check_output_file,
     load_robot_from_args,
-    model_file,
     print_json,
 )
 
@@ -37,8 +36,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "capsules as enclosing convex meshes in OUT_meshes/); mjcf = a MuJoCo model with native "
                     "geoms and the active pairs; srdf = the pairs the model does not check, disabled.")
     add_robot_argument(p)
-    p.add_argument("--model", default=None, metavar="FILE",
-                   help="model file (elcaps.model/1); default: fit one now (shapes=auto)" + SHIPPED_HELP)
+    add_model_argument(p)
     p.add_argument("--to", required=True, choices=FORMATS, help="output format")
     p.add_argument("-o", "--output", required=True, metavar="OUT", help="file to write")
     p.add_argument("--capsule-tags", action="store_true",
@@ -52,18 +50,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..body import BodyModel
 
     output = check_output_file(args.output, "--output")
     robot = load_robot_from_args(args)
-    if args.model:
-        body = BodyModel.load(model_file(args.model, robot), robot_links=robot.links)
-    else:
-        from ..fitting import fit
-
-        if not args.json:
-            print(f"fitting {robot.name} (use --model FILE to skip this)...", file=sys.stderr)
-        body = fit(robot)
+    body = body_from_args(args, robot)
     out: dict[str, Any] = {"robot": robot.name, "to": args.to, "shapes": len(body.shapes),
                               "pairs": len(body.pairs)}
     if args.to == "urdf":

@@ -9,17 +9,15 @@ import numpy as np
 
 from ..errors import InvalidValueError
 from .common import (
-    SHIPPED_HELP,
-    add_configuration_arguments,
     add_json_argument,
+    add_model_argument,
     add_robot_argument,
     check_output_file,
     load_robot_from_args,
     model_file,
-    parse_q_tokens,
     print_json,
-    state_configuration,
 )
+from .configurations import add_configuration_arguments, parse_q_tokens, state_configuration
 from .fit import MODES
 
 if TYPE_CHECKING:
@@ -30,7 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("render", help="a picture of the fitted shapes over the meshes")
     add_robot_argument(p)
     p.add_argument("-o", "--output", required=True, metavar="FILE.png", help="PNG file to write")
-    p.add_argument("--model", default=None, metavar="FILE", help="a model file (default: fit now)" + SHIPPED_HELP)
+    add_model_argument(p, "a model file (default: fit now)")
     p.add_argument("--shapes", default="auto", choices=MODES, help="fit mode when no --model is given (default: auto)")
     p.add_argument("--config", default=None, metavar="NAME", help="the same as --state (kept for old scripts)")
     add_configuration_arguments(p, q_file=False)

@@ -7,16 +7,17 @@ import sys
 from typing import Any
 
 from .common import (
-    SHIPPED_HELP,
+    add_exact_argument,
     add_json_argument,
+    add_model_argument,
     add_robot_argument,
+    add_seed_argument,
     check_output_dir,
     format_table,
     model_file,
     non_negative_int,
     positive_int,
     print_json,
-    seed,
 )
 
 
@@ -31,18 +32,16 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "collision on the meshes of a switched-off pair not in contact by design) or an "
                     "enclosure failure is found.")
     add_robot_argument(p)  # also --accept-srdf: follow the SRDF exactly and do not fail on its switched-off pairs
-    p.add_argument("--model", default=None, metavar="FILE",
-                   help="model file to validate (default: fit one, auto)" + SHIPPED_HELP)
+    add_model_argument(p, "model file to validate (default: fit one, auto)")
     p.add_argument("--samples", type=positive_int, default=5000, metavar="N",
                    help="random configurations (default 5000)")
-    p.add_argument("--seed", type=seed, default=0, metavar="S", help="seed of the configurations (default 0)")
+    add_seed_argument(p, "seed of the configurations (default 0)", metavar="S")
     p.add_argument("--distance-samples", type=non_negative_int, default=500, metavar="M",
                    help="configurations with distances against the meshes' convex hulls (default 500)")
     p.add_argument("--mesh-distance-samples", type=non_negative_int, default=0, metavar="K",
                    help="configurations with distances against the meshes themselves (slow; default 0)")
-    p.add_argument("--exact", choices=("hulls", "meshes"), default=None,
-                   help="also measure the checker with its exact tier (flagged pairs decided on each geometry's "
-                        "convex hull, or by coal on the meshes): free rejection next to the shapes alone")
+    add_exact_argument(p, "also measure the checker with its exact tier (flagged pairs decided on each geometry's "
+                          "convex hull, or by coal on the meshes): free rejection next to the shapes alone")
     p.add_argument("--no-capsule", action="store_true", help="skip the circular-capsule comparison fit")
     p.add_argument("--report", default=None, metavar="DIR",
                    help="write validation.md, validation.json and PNG charts into DIR")

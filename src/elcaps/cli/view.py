@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 
-from .common import SHIPPED_HELP, add_robot_argument, load_robot_from_args, model_file
+from .common import add_model_argument, add_robot_argument, body_from_args, load_robot_from_args
 
 
 def _port(text: str) -> int:
@@ -27,26 +26,18 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "pair with its witness points and distance, colliding pairs in red. Runs headless; open "
                     "the printed address in a browser. Needs the 'view' extra (pip install 'elcaps[view]').")
     add_robot_argument(p)
-    p.add_argument("--model", default=None, metavar="FILE",
-                   help="model file (elcaps.model/1); default: fit one now (shapes=auto)" + SHIPPED_HELP)
+    add_model_argument(p)
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default: 127.0.0.1)")
     p.add_argument("--port", type=_port, default=8080, help="port (default: 8080; 0 = any free port)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..body import BodyModel
     from ..tools.view import Viewer, require_viser
 
     require_viser()
     robot = load_robot_from_args(args)
-    if args.model:
-        body = BodyModel.load(model_file(args.model, robot), robot_links=robot.links)
-    else:
-        from ..fitting import fit
-
-        print(f"fitting {robot.name} (use --model FILE to skip this)...", file=sys.stderr)
-        body = fit(robot)
+    body = body_from_args(args, robot)
     viewer = Viewer(robot, body, host=args.host, port=args.port)
     print(f"elcaps view: {robot.name} at {viewer.address} (Ctrl-C to stop)", flush=True)
     try:

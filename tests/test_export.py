@@ -187,18 +187,12 @@ def test_to_geometry_model_distances_equal_checker(mode):
 
 # -- MJCF --------------------------------------------------------------------------------------------
 def _mujoco_hits(robot, body, q):
-    mujoco = pytest.importorskip("mujoco")
-    from elcaps.export.mjcf import mjcf_text, qpos_converter
+    """Whether MuJoCo finds a contact in the exported MJCF at each configuration (the benchmark's loop)."""
+    pytest.importorskip("mujoco")
+    from elcaps.tools.bench_mujoco import mujoco_loop
 
-    m = mujoco.MjModel.from_xml_string(mjcf_text(robot, body))
-    d = mujoco.MjData(m)
-    qpos = qpos_converter(robot, m)(q)
-    hits = np.zeros(len(q), dtype=bool)
-    for k in range(len(q)):
-        d.qpos[:] = qpos[k]
-        mujoco.mj_kinematics(m, d)
-        mujoco.mj_collision(m, d)
-        hits[k] = d.ncon > 0
+    run, hits = mujoco_loop(robot, body, q)
+    run()
     return hits
 
 

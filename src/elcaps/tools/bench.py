@@ -28,9 +28,9 @@ from typing import Any
 import numba
 import numpy as np
 
+from .._progress import check_count
 from ..body import BodyModel
 from ..check.checker import Checker
-from ..errors import InvalidValueError
 from ..robot.model import Robot
 from .bench_coal import coal_pair_distances, mesh_geometry_model, pin_loop
 from .bench_exact import EXACT_TARGETS, run_exact_benchmark
@@ -75,8 +75,7 @@ def run_benchmark(robot: Robot, capsules: BodyModel, shapes: BodyModel | None = 
     """
     for name, value in (("samples", samples), ("slow_samples", slow_samples),
                         ("mesh_distance_samples", mesh_distance_samples), ("distance_samples", distance_samples)):
-        if not isinstance(value, (int, np.integer)) or value < 1:
-            raise InvalidValueError(name, value, "a positive integer")
+        check_count(name, value, 1)
     say = log or (lambda _msg: None)
     q = robot.random_configurations(samples, seed=seed)
     slow = q[:min(slow_samples, samples)]

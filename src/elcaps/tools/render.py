@@ -41,6 +41,16 @@ MESH_COLOR = (0.12, 0.12, 0.15, 0.8)
 COLLIDING_COLOR = "#d62728"
 
 
+def geometry_triangles(geometry: Any) -> tuple[np.ndarray, np.ndarray] | None:
+    """A coal mesh's (V, 3) vertices and (T, 3) int64 triangle indices; None for a primitive."""
+    if not hasattr(geometry, "tri_indices"):
+        return None
+    verts = np.asarray(geometry.vertices())
+    tris = np.asarray([[t[0], t[1], t[2]] for t in (geometry.tri_indices(i) for i in range(geometry.num_tris))],
+                      dtype=np.int64)
+    return verts, tris
+
+
 def _mesh_triangles(robot: Robot, q: np.ndarray) -> np.ndarray:
     """(T, 3, 3) world triangles of the robot's collision meshes at ``q`` (primitives are skipped)."""
     import pinocchio as pin
@@ -50,11 +60,10 @@ def _mesh_triangles(robot: Robot, q: np.ndarray) -> np.ndarray:
     pin.updateGeometryPlacements(robot.model, data, robot.collision_model, gdata)
     triangles = []
     for gid, obj in enumerate(robot.collision_model.geometryObjects):
-        g = obj.geometry
-        if not hasattr(g, "tri_indices"):
+        mesh = geometry_triangles(obj.geometry)
+        if mesh is None:
             continue
-        verts = np.asarray(g.vertices())
-        tris = np.asarray([[t[0], t[1], t[2]] for t in (g.tri_indices(i) for i in range(g.num_tris))], dtype=int)
+        verts, tris = mesh
         oMg = gdata.oMg[gid]
         triangles.append((verts @ oMg.rotation.T + oMg.translation)[tris])
     return np.concatenate(triangles) if triangles else np.zeros((0, 3, 3))

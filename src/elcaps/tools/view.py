@@ -27,7 +27,7 @@ from ..body import BodyModel
 from ..check.checker import Checker
 from ..errors import ElcapsError, InvalidValueError
 from ..robot.model import Robot
-from .render import SHAPE_COLORS, surface_grid
+from .render import SHAPE_COLORS, geometry_triangles, surface_grid
 
 MESH_RGB = (70, 70, 78)
 COLLIDING_RGB = (214, 39, 40)
@@ -118,12 +118,10 @@ class Viewer:
         scene = self.server.scene
         self._meshes = []
         for gid, obj in enumerate(self.robot.collision_model.geometryObjects):
-            g = obj.geometry
-            if not hasattr(g, "tri_indices"):
+            mesh = geometry_triangles(obj.geometry)
+            if mesh is None:
                 continue
-            verts = np.asarray(g.vertices())
-            tris = np.asarray([[t[0], t[1], t[2]] for t in (g.tri_indices(i) for i in range(g.num_tris))],
-                              dtype=np.int64)
+            verts, tris = mesh
             handle = scene.add_mesh_simple(f"/meshes/{gid}", verts, tris, color=MESH_RGB, side="double")
             self._meshes.append((gid, handle))
         self._shapes = []

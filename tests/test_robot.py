@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import warnings
 
 import coal
 import numpy as np
@@ -20,6 +21,7 @@ from elcaps.errors import (
 )
 from elcaps.robot.files import KNOWN_ROBOTS
 from elcaps.robot.model import load_robot
+from elcaps.robot.srdf import SRDFNameWarning, UnsafeSRDFWarning
 
 
 @pytest.mark.parametrize("name", ["talos", "panda", "fixture"])
@@ -219,3 +221,41 @@ def test_repr_is_one_line(load_cached):
     text = repr(load_cached("talos"))
     assert "\n" not in text and len(text) < 120
     assert text == "Robot('talos', nq=39, 52 links, 1326 link pairs, talos.srdf)"
+
+
+# -- SRDF warnings: once per (file, kind, message) per process ------------------------------------
+def _srdf_warnings(srdf, action: str, loads: int = 1) -> list[warnings.WarningMessage]:
+    """The SRDF warnings of ``loads`` loads of panda with ``srdf``, in a fresh ``catch_warnings`` (as
+    pytest opens one per test, which resets Python's own once-per-location registry)."""
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter(action)
+        for _ in range(loads):
+            load_robot("panda", srdf=srdf)
+    return [w for w in rec if issubclass(w.category, (UnsafeSRDFWarning, SRDFNameWarning))]
+
+
+def test_known_unsafe_srdf_warns_once_per_process(load_cached, tmp_path):
+    srdf = tmp_path / "panda.srdf"
+    srdf.write_bytes(load_cached("panda").srdf_path.read_bytes())  # the audited bytes, a path of its own
+    assert _srdf_warnings(srdf, "ignore") == []  # hidden: not counted as shown
+    first = _srdf_warnings(srdf, "default", loads=2)
+    assert [w.category for w in first] == [UnsafeSRDFWarning] and str(srdf) in str(first[0].message)
+    assert _srdf_warnings(srdf, "default", loads=3) == []  # the same robot again: already said
+    assert len(_srdf_warnings(srdf, "always", loads=2)) == 2  # a filter that asks for every one gets it
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UnsafeSRDFWarning)
+        with pytest.raises(UnsafeSRDFWarning):
+            load_robot("panda", srdf=srdf)
+    other = tmp_path / "copy.srdf"
+    other.write_bytes(srdf.read_bytes())
+    assert len(_srdf_warnings(other, "default")) == 1  # another file is another warning
+
+
+def test_srdf_name_warning_once_per_process(load_cached, tmp_path):
+    text = load_cached("panda").srdf_path.read_text()
+    srdf = tmp_path / "names.srdf"
+    srdf.write_text(text.replace("</robot>", '<disable_collisions link1="panda_link1" link2="nope_link" '
+                                             'reason="Never"/></robot>'))
+    first = _srdf_warnings(srdf, "default")
+    assert [w.category for w in first] == [SRDFNameWarning] and "nope_link" in str(first[0].message)
+    assert _srdf_warnings(srdf, "default", loads=2) == []

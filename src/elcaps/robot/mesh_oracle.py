@@ -18,6 +18,7 @@ Three queries, each a loop over configurations calling Pinocchio's C++ loop over
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
@@ -84,10 +85,14 @@ class MeshOracle:
         self._data = robot.model.createData()
         self._mesh_model = self._with_pairs(robot.collision_model.copy())
         self._mesh_data = pin.GeometryData(self._mesh_model)
-        # coal's GJK starts from the last call's result by default (enable_cached_gjk_guess), so a
-        # micrometre contact's verdict could depend on the order of the calls: start every call afresh
-        for request in self._mesh_data.collisionRequests:
-            request.enable_cached_gjk_guess = False
+        # Pinocchio's requests start coal's GJK from the last call's result (enable_cached_gjk_guess), so
+        # a micrometre contact's verdict could depend on the order of the calls: start every call afresh.
+        # coal 3 deprecates that flag for gjk_initial_guess (already DefaultGuess here), but only the flag
+        # turns the cache off, so its DeprecationWarning (one per pair) is silenced here.
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            for request in self._mesh_data.collisionRequests:
+                request.enable_cached_gjk_guess = False
         self._hull_model: pin.GeometryModel | None = None
         self._hull_data: pin.GeometryData | None = None
         self._hull_data_tight: pin.GeometryData | None = None

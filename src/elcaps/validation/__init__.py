@@ -1,1 +1,2 @@
-"""Validation of a body model against the robot's meshes (:mod:`.validate`) and its report (:mod:`.report`)."""
+"""Validation of a body model against coal on the robot's meshes: the front (:mod:`.validate`), the run
+cut into slices (:mod:`.engine`), its measures, results and switched-off pairs, and the report (:mod:`.report`)."""

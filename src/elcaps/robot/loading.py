@@ -10,7 +10,7 @@ from __future__ import annotations
 import warnings
 import xml.etree.ElementTree as ET
 from pathlib import Path
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
@@ -30,25 +30,13 @@ class MimicJointWarning(UserWarning):
     """A URDF ``<mimic>`` joint loaded otherwise than Pinocchio's ``mimic=True`` would (see load_robot)."""
 
 
-class URDFContents(NamedTuple):
-    """A URDF as elcaps uses it (the fields of :class:`elcaps.robot.model.Robot` it fills)."""
-
-    model: pin.Model
-    collision_model: pin.GeometryModel
-    links: list[str]
-    """links with collision geometry, in URDF order"""
-    link_parent: dict[str, str | None]
-    link_joint_type: dict[str, str]
-    frame_ids: dict[str, int]
-    vertices: dict[str, np.ndarray]
-    """link -> (K, 3) read-only collision vertices in the link frame"""
-    geometries: dict[str, list[int]]
-    """link -> indices in ``collision_model.geometryObjects``"""
-
-
-def read_urdf(urdf: Path, free_flyer: bool, package_dirs: list[str], mimic: bool) -> URDFContents:
+def read_urdf(urdf: Path, free_flyer: bool, package_dirs: list[str], mimic: bool) -> dict[str, Any]:
     """Parse ``urdf`` (a checked file) with ``package_dirs`` searched for ``package://`` URIs.
 
+    Returns the fields of :class:`elcaps.robot.model.Robot` a URDF fills, as keyword arguments:
+    ``model``, ``collision_model``, ``links`` (with collision geometry, URDF order), ``link_parent``,
+    ``link_joint_type``, ``frame_ids``, ``_vertices`` (link -> (K, 3) read-only vertices in the link
+    frame) and ``_geometries`` (link -> indices in ``collision_model.geometryObjects``).
     Raises :class:`MalformedURDFError` when Pinocchio cannot build it and
     :class:`NoCollisionGeometryError` when no link has collision geometry.
     """
@@ -81,7 +69,8 @@ def read_urdf(urdf: Path, free_flyer: bool, package_dirs: list[str], mimic: bool
         arr = np.ascontiguousarray(np.vstack(vertices[link]))
         arr.flags.writeable = False
         merged[link] = arr
-    return URDFContents(model, collision, links, link_parent, joint_type, frame_ids, merged, geometries)
+    return {"model": model, "collision_model": collision, "links": links, "link_parent": link_parent,
+            "link_joint_type": joint_type, "frame_ids": frame_ids, "_vertices": merged, "_geometries": geometries}
 
 
 def load_srdf(robot: Robot, srdf_path: Path) -> None:

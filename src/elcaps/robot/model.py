@@ -249,13 +249,8 @@ def load_robot(
     urdf = check_file(urdf, "URDF file")
     srdf_path = check_file(srdf, "SRDF file") if srdf is not None else None
     dirs = [str(Path(d)) for d in (package_dirs or [])] + default_package_dirs()
-    read = read_urdf(urdf, bool(ff), dirs, bool(mimic))
-    robot = Robot(
-        name=name, urdf_path=urdf, srdf_path=srdf_path, model=read.model, collision_model=read.collision_model,
-        links=read.links, link_parent=read.link_parent, link_joint_type=read.link_joint_type,
-        frame_ids=read.frame_ids, _vertices=read.vertices, _geometries=read.geometries,
-        accept_srdf=bool(accept_srdf),
-    )
+    robot = Robot(name=name, urdf_path=urdf, srdf_path=srdf_path, accept_srdf=bool(accept_srdf),
+                  **read_urdf(urdf, bool(ff), dirs, bool(mimic)))
     if srdf_path is not None:
         load_srdf(robot, srdf_path)
     return robot

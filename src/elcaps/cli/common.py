@@ -28,15 +28,20 @@ __all__ = [
 
 # -- argparse ``type=`` functions: one rule per kind of value, one message per rule ---------------
 # argparse prints "elcaps CMD: error: argument --FLAG: <message>", so the flag is named as typed.
-def _integer(text: str, expected: str, low: int) -> int:
-    """``text`` as an integer >= ``low``, else argparse's error ``expected {expected}, got 'text'``."""
+def _integer(text: str, expected: str, low: int, high: int | None = None) -> int:
+    """``text`` as an integer from ``low`` (to ``high``), else argparse's error ``expected {expected}, got 'text'``."""
     try:
         value = int(text.strip())
     except (ValueError, AttributeError):
         value = low - 1
-    if value < low:
+    if value < low or (high is not None and value > high):
         raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
     return value
+
+
+def int_between(low: int, high: int, expected: str) -> Callable[[str], int]:
+    """An argparse ``type=``: an integer from ``low`` to ``high``; ``expected`` names it in the error."""
+    return lambda text: _integer(text, expected, low, high)
 
 
 def positive_int(text: str) -> int:

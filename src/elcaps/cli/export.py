@@ -11,6 +11,7 @@ from .common import (
     add_robot_argument,
     body_from_args,
     check_output_file,
+    int_between,
     load_robot_from_args,
     print_json,
 )
@@ -18,14 +19,7 @@ from .common import (
 FORMATS = ("urdf", "mjcf", "srdf")
 
 
-def _subdivisions(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if not 1 <= value <= 5:
-        raise argparse.ArgumentTypeError(f"expected an integer from 1 to 5, got {text!r}")
-    return value
+_subdivisions = int_between(1, 5, "an integer from 1 to 5")
 
 
 def register(sub: argparse._SubParsersAction) -> None:

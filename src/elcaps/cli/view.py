@@ -5,17 +5,9 @@ from __future__ import annotations
 import argparse
 import time
 
-from .common import add_model_argument, add_robot_argument, body_from_args, load_robot_from_args
+from .common import add_model_argument, add_robot_argument, body_from_args, int_between, load_robot_from_args
 
-
-def _port(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = -1
-    if not 0 <= value <= 65535:
-        raise argparse.ArgumentTypeError(f"expected a port number from 0 to 65535, got {text!r}")
-    return value
+_port = int_between(0, 65535, "a port number from 0 to 65535")
 
 
 def register(sub: argparse._SubParsersAction) -> None:

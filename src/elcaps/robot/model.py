@@ -1,4 +1,8 @@
-"""``Robot``: a URDF loaded into Pinocchio, with each link's collision vertices and the link tree."""
+"""``Robot``: a URDF loaded into Pinocchio, with each link's collision vertices and the link tree.
+
+:func:`load_robot` resolves a known name or a path and builds the :class:`Robot`; reading the files is
+:mod:`.loading`'s, checking and sampling configurations :mod:`.configurations`'.
+"""
 
 from __future__ import annotations
 

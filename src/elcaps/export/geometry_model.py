@@ -17,6 +17,7 @@ import pinocchio as pin
 from ..body import BodyModel
 from ..errors import InvalidValueError
 from ..geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Shape, Sphere, frame_from_axis
+from ..robot.primitives import coal_convex
 from .tessellation import DEFAULT_SUBDIVISIONS, enclosing_mesh
 
 if TYPE_CHECKING:
@@ -39,10 +40,7 @@ def coal_shape(shape: Shape, subdivisions: int = DEFAULT_SUBDIVISIONS):
         return coal.Ellipsoid(*shape.radii), pin.SE3(shape.rotation, shape.center), 0.0
     if isinstance(shape, EllipticalCapsule):
         verts, _, tol = enclosing_mesh(shape, subdivisions)
-        points = coal.StdVec_Vec3s()
-        for p in verts:
-            points.append(p)
-        return coal.Convex.convexHull(points, False, ""), pin.SE3(shape.rotation, shape.center), tol
+        return coal_convex(verts), pin.SE3(shape.rotation, shape.center), tol
     raise InvalidValueError("shape", type(shape).__name__, "sphere, capsule, ellipsoid or elliptical capsule")
 
 

@@ -26,6 +26,8 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from .primitives import coal_convex
+
 if TYPE_CHECKING:
     from .model import Robot
 
@@ -39,10 +41,8 @@ def convex_hull(geometry: coal.CollisionGeometry) -> coal.ConvexBase | None:
     """
     if not isinstance(geometry, coal.BVHModelBase):
         return None
-    points = coal.StdVec_Vec3s()
-    points.extend(list(np.asarray(geometry.vertices(), dtype=np.float64).reshape(-1, 3)))
     try:
-        return coal.Convex.convexHull(points, False, None)
+        return coal_convex(np.asarray(geometry.vertices(), dtype=np.float64))
     except Exception:  # qhull error on a degenerate point set
         return None
 

@@ -62,3 +62,11 @@ def geometry_vertices(geometry: coal.CollisionGeometry) -> np.ndarray:
         return np.vstack([base, [[0.0, 0.0, geometry.halfLength]]])
     raise InvalidValueError("collision geometry type", type(geometry).__name__,
                             "a mesh, convex, box, cylinder, sphere, ellipsoid, capsule or cone")
+
+
+def coal_convex(points: np.ndarray) -> coal.Convex:
+    """A ``coal.Convex`` for the convex hull of ``points`` (K, 3) (coal's own qhull call; raises on a
+    degenerate point set)."""
+    vec = coal.StdVec_Vec3s()
+    vec.extend(list(np.asarray(points, dtype=np.float64).reshape(-1, 3)))
+    return coal.Convex.convexHull(vec, False, None)

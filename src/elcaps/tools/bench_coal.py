@@ -17,6 +17,7 @@ import pinocchio as pin
 from ..body import BodyModel
 from ..export.geometry_model import coal_shape
 from ..geometry.shapes import EllipticalCapsule, Shape
+from ..robot.primitives import coal_convex
 
 if TYPE_CHECKING:
     from ..robot.model import Robot
@@ -25,16 +26,11 @@ if TYPE_CHECKING:
 def _support_hull(shape: EllipticalCapsule, directions: int):
     """``(coal.Convex, placement in the link frame)``: the hull of the shape's support points in
     ``directions`` seeded random directions (inside the shape, denser than any export)."""
-    import coal
-
     d = np.random.default_rng(0).normal(size=(directions, 3))
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     world = np.array([shape.support(v) for v in d])
     local = (world - shape.center) @ shape.rotation
-    points = coal.StdVec_Vec3s()
-    for p in local:
-        points.append(p)
-    return coal.Convex.convexHull(points, False, ""), pin.SE3(shape.rotation, shape.center)
+    return coal_convex(local), pin.SE3(shape.rotation, shape.center)
 
 
 def _reference_geometry(shape: Shape, support_directions: int | None):

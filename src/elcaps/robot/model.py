@@ -237,6 +237,8 @@ def load_robot(
     known-unsafe file an ``UnsafeSRDFWarning``. When Pinocchio rejects the SRDF's group states
     (``loadReferenceConfigurations``), the file's disabled pairs are still used and an
     ``SRDFNameWarning`` names the file and Pinocchio's reason (no reference configurations).
+    Each SRDF warning is shown once per file and message in a process
+    (:func:`elcaps.robot.srdf.warn_once`), however often the robot is loaded.
     """
     key = str(name_or_path)
     if key in KNOWN_ROBOTS:

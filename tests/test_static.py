@@ -26,7 +26,7 @@ def test_ruff_clean():
 
 #: Where mypy still reports errors (40 in 15 files, measured after brief R3); every other file is clean
 #: and must stay so (test_mypy_clean_elsewhere). A fixed area leaves the list.
-MYPY_PENDING = ("src/elcaps/check/", "src/elcaps/fitting/", "src/elcaps/scale/runner.py",
+MYPY_PENDING = ("src/elcaps/check/", "src/elcaps/fitting/",
                 "src/elcaps/tools/bench_exact.py")
 
 

@@ -67,15 +67,15 @@ def single(robot_name: str, calls: int = 2000) -> None:
     import pinocchio as pin
 
     from elcaps.check.checker import Checker
+    from elcaps.export.geometry_model import to_geometry_model
     from elcaps.fitting import fit
     from elcaps.robot.model import load_robot
-    from elcaps.tools.bench import shapes_geometry_model
 
     robot = load_robot(robot_name)
     capsules = fit(robot, shapes="capsule", max_overshoot=None, max_shapes=1)
     checker = Checker(robot, capsules)
     query = checker.query()
-    gm = shapes_geometry_model(robot, capsules)
+    gm = to_geometry_model(robot, capsules)
     gd = pin.GeometryData(gm)
     data = robot.model.createData()
     qs = list(robot.random_configurations(calls, seed=7))

@@ -30,7 +30,6 @@ KERNEL_FILES = {
 #: Modules over MAX_LINES that still wait for their split (each a measured line count; see the CHANGELOG).
 PENDING_SPLIT = {
     "elcaps/robot/model.py": "Robot + load_robot",
-    "elcaps/check/checker.py": "Checker front + distance_jacobian / motion delegation (grew past 400 in 8ff9233)",
 }
 
 LOWER = ("elcaps.robot", "elcaps.geometry")

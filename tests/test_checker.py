@@ -156,7 +156,7 @@ def test_one_shape_per_link_rows(talos, keep):
     pairs = [p for p in body.pairs if rng.random() < keep]
     body = dataclasses.replace(body, pairs=pairs)
     checker = Checker(talos, body)
-    assert checker._direct
+    assert checker.plan.direct
     q = talos.random_configurations(70, seed=14)  # above the serial threshold: parallel path
     d = checker.distances(q)
     for k in (0, 69):

@@ -8,21 +8,17 @@ import pinocchio as pin
 
 from ..body import BodyModel
 from ..errors import InvalidValueError
-from ..geometry.narrowphase.segment import inverse_len2
-from ..geometry.shapes import CAPSULE
-from ..robot.kinematics import Kinematics, compile_kinematics
+from ..robot.kinematics import Kinematics
 from ..robot.model import Robot
 from . import kernels as batch
 from . import overlap, reductions
 from .exact.tier import MODES as EXACT_MODES
 from .exact.tier import ExactTier
+from .plan import CheckPlan, plan_checker
 from .query import Query
 
-METHODS = ("exact", "paper")
 SERIAL_MAX = batch.CHUNK  # batches up to this size run on the calling thread
 _F64 = np.dtype(np.float64)
-ORDER_SAMPLES = 64  # random configurations that order the pairs of in_collision (most colliding first)
-ORDER_SEED = 20261212
 
 
 class Checker:
@@ -61,112 +57,26 @@ class Checker:
     A link pair's distance is the minimum over the shape pairs of its two links. Every method
     takes one configuration ``(nq,)`` or a batch ``(N, nq)``; batches run on all cores (numba
     ``prange`` over chunks of configurations) and give exactly the results of single calls.
-    Construction computes the distances at the neutral configuration and on
-    :data:`ORDER_SAMPLES` random ones (seed :data:`ORDER_SEED`): :meth:`in_collision` tests the
-    pairs that collide most often first (the result does not depend on the order).
+    Construction is :func:`elcaps.check.plan.plan_checker` (exposed as :attr:`plan`): it computes
+    the distances at the neutral configuration and on ``plan.ORDER_SAMPLES`` random ones, and
+    :meth:`in_collision` tests the pairs that collide most often first (the result does not depend
+    on the order).
     """
 
     def __init__(self, robot: Robot, body: BodyModel, method: str = "exact", exact: str | None = None) -> None:
-        if not isinstance(robot, Robot):
-            raise InvalidValueError("robot", robot, "an elcaps Robot (elcaps.load_robot)",
-                                    shown=type(robot).__name__)
-        if not isinstance(body, BodyModel):
-            raise InvalidValueError("body", body, "a BodyModel (elcaps.fit or BodyModel.load)",
-                                    shown=type(body).__name__)
-        if not isinstance(method, str) or method not in METHODS:
-            raise InvalidValueError("method", method, "one of " + ", ".join(METHODS))
+        self.plan: CheckPlan = plan_checker(robot, body, method)
+        """The compiled plan (:class:`elcaps.check.plan.CheckPlan`, read-only): shapes, shape pairs, rows."""
         if exact is not None and (not isinstance(exact, str) or exact not in EXACT_MODES):
             raise InvalidValueError("exact", exact, "None or one of " + ", ".join(EXACT_MODES))
-        body.check_links(robot.links)
         self.robot = robot
         self.body = body
         self.method = method
         self.exact = exact
-        self.exact_tier: ExactTier | None = None  # built last (construction orders pairs by distances)
-        self.pairs: list[tuple[str, str]] = [(a, b) for a, b in body.pairs]
-        model = robot.model
-
-        links = body.links
-        for pair in self.pairs:
-            if pair[0] == pair[1]:
-                raise InvalidValueError("pair", list(pair), "two different links")
-            for link in pair:
-                if link not in links:
-                    raise InvalidValueError("pair", list(pair), f"links that carry shapes ({link!r} has none)")
-
-        # Shapes in their parent joint's frame.
-        kinds, local, joints, shape_links = [], [], [], []
-        for ls in body.shapes:
-            frame = model.frames[robot.frame_ids[ls.link]]
-            m = frame.placement
-            code, params = ls.shape.transformed(m.rotation, m.translation).packed()
-            kinds.append(code)
-            local.append(params)
-            joints.append(int(frame.parentJoint))
-            shape_links.append(ls.link)
-        self.kinematics: Kinematics = compile_kinematics(model, [j for j in joints if j > 0])
-        kin = self.kinematics
-        shape_joint = np.array([kin.index_of(j) for j in joints], dtype=np.int64)
-        shape_kind = np.array(kinds, dtype=np.int64)
-        shape_local = np.array(local, dtype=np.float64).reshape(-1, 16)
-        seg_local = np.zeros((len(kinds), 10))  # see elcaps.check.kernels
-        for s, p in enumerate(shape_local):
-            z = p[[5, 8, 11]]
-            seg_local[s, 0:3] = p[0:3] - p[15] * z
-            seg_local[s, 3:6] = 2 * p[15] * z
-            seg_local[s, 6] = p[12:15].max()
-            seg_local[s, 7] = p[12:15].min()
-        # what does not move: squared segment lengths and their inverses (0: a point)
-        len2 = (seg_local[:, 3:6] ** 2).sum(axis=1)
-        seg_local[:, 8] = len2
-        seg_local[:, 9] = [inverse_len2(x) for x in len2]  # the narrow phase's rule (0: a point)
-
-        # Shape pairs: round (sphere/capsule x sphere/capsule) first, then general.
-        by_link: dict[str, list[int]] = {}
-        for s, link in enumerate(shape_links):
-            by_link.setdefault(link, []).append(s)
-        round_pairs: list[tuple[int, int, int]] = []
-        general_pairs: list[tuple[int, int, int]] = []
-        for k, (la, lb) in enumerate(self.pairs):
-            for ia in by_link[la]:
-                for ib in by_link[lb]:
-                    is_round = shape_kind[ia] <= CAPSULE and shape_kind[ib] <= CAPSULE
-                    (round_pairs if is_round else general_pairs).append((ia, ib, k))
-        sp = np.array(round_pairs + general_pairs, dtype=np.int64).reshape(-1, 3)
-        need_world = np.zeros(len(kinds), dtype=np.bool_)
-        if method == "paper":
-            need_world[:] = True
-        for ia, ib, _ in general_pairs:
-            need_world[ia] = need_world[ib] = True
-
-        self._n_round = len(round_pairs)
-        # one round shape pair per link pair, in order: distances go straight to the output
-        self._direct = len(general_pairs) == 0 and [p for _, _, p in round_pairs] == list(range(len(self.pairs)))
-        self._kin = (kin.parent, kin.code, kin.idx_q, kin.placement, kin.axis)
-        self._shapes = (shape_joint, shape_kind, shape_local, seg_local, need_world)
-        sa, sb = sp[:, 0], sp[:, 1]
-        static = np.ascontiguousarray(np.array([seg_local[sa, 6] + seg_local[sb, 6], seg_local[sa, 8],
-                                                seg_local[sb, 8], seg_local[sa, 9], seg_local[sb, 9]]).reshape(5, -1))
-        self._sp = (np.ascontiguousarray(sa), np.ascontiguousarray(sb), np.ascontiguousarray(sp[:, 2]), static)
-        self._rows = batch.plan_rows(sa, sb, self._n_round)
-        self._data = model.createData()
-        # in_collision tests first the pairs that collide most often on random configurations, then
-        # those closest at the neutral configuration (early stop; and only the first pairs' poses
-        # are computed before the first tests)
-        self._sp_collision = self._sp
-        if self.n_pairs:
-            near = self.distances(np.clip(robot.neutral(), robot.lower, robot.upper))[sp[:, 2]]
-            sample = robot.random_configurations(ORDER_SAMPLES, seed=ORDER_SEED)
-            often = (self.distances(sample) < 0).mean(axis=0)[sp[:, 2]]
-            nr = self._n_round
-            order = np.concatenate([np.lexsort((near[:nr], -often[:nr])),
-                                    nr + np.lexsort((near[nr:], -often[nr:]))])
-            sa, sb, spp, static = self._sp
-            self._sp_collision = (sa[order], sb[order], spp[order], np.ascontiguousarray(static[:, order]))
-        self._first = batch.first_poses(kin.parent, shape_joint, self._sp_collision[0], self._sp_collision[1],
-                                        self._n_round)
-        if exact:
-            self.exact_tier = ExactTier(robot, self.pairs, mode=exact)
+        self.pairs: list[tuple[str, str]] = list(self.plan.pairs)
+        self.kinematics: Kinematics = self.plan.kinematics
+        self._data = robot.model.createData()
+        self._own_query: Query | None = None
+        self.exact_tier: ExactTier | None = ExactTier(robot, self.pairs, mode=exact) if exact else None
 
     # -- properties ------------------------------------------------------------------------------
     @property
@@ -177,7 +87,7 @@ class Checker:
     @property
     def n_shape_pairs(self) -> int:
         """Number of shape pairs tested (≥ P when links carry several shapes)."""
-        return len(self._sp[0])
+        return self.plan.n_shape_pairs
 
     def __repr__(self) -> str:
         return (f"Checker({self.robot.name!r}, {len(self.body.shapes)} shapes, {self.n_pairs} pairs, "
@@ -220,7 +130,8 @@ class Checker:
         c = _check_cutoff(cutoff) if use_cutoff else 0.0
         Q = np.ascontiguousarray(Q)
         out = np.empty((Q.shape[0], self.n_pairs))
-        args = (Q, self._kin, self._shapes, self._sp, self._rows, self._direct, c, use_cutoff, out)
+        plan = self.plan
+        args = (Q, plan.kin, plan.shapes, plan.shape_pairs, plan.rows, plan.direct, c, use_cutoff, out)
         if Q.shape[0] <= SERIAL_MAX:
             batch.distances_serial(*args)
         else:
@@ -300,7 +211,8 @@ class Checker:
 
     def _flags(self, Q: np.ndarray, cutoff: float) -> np.ndarray:
         out = np.empty((Q.shape[0], self.n_pairs), dtype=np.bool_)
-        args = (Q, self._kin, self._shapes, self._sp, self._n_round, cutoff, out)
+        plan = self.plan
+        args = (Q, plan.kin, plan.shapes, plan.shape_pairs, plan.n_round, cutoff, out)
         if Q.shape[0] <= SERIAL_MAX:
             overlap.flags_serial(*args)
         else:
@@ -310,8 +222,8 @@ class Checker:
 
     def _shapes_in_collision(self, Q: np.ndarray) -> np.ndarray:
         out = np.empty(Q.shape[0], dtype=np.bool_)
-        args = (Q, self._kin, self._shapes, self._sp_collision, self._n_round, self.method == "paper", self._first,
-                out)
+        plan = self.plan
+        args = (Q, plan.kin, plan.shapes, plan.collision_pairs, plan.n_round, self.method == "paper", plan.first, out)
         if Q.shape[0] <= SERIAL_MAX:
             batch.in_collision_serial(*args)
         else:
@@ -324,14 +236,11 @@ class Checker:
         (preallocated buffers; ``q`` validated inside the kernel). Results equal this checker's."""
         return Query(self)
 
-    def _query(self) -> Query | None:
-        """The checker's own Query (packed data and scratch), built on first use; None while
-        ``__init__`` has not finished (its own calls take the general path)."""
-        found = self.__dict__.get("_own_query")
+    def _query(self) -> Query:
+        """The checker's own Query (packed data and scratch), built on first use."""
+        found = self._own_query
         if found is None:
-            if "_first" not in self.__dict__:
-                return None
-            found = self.__dict__["_own_query"] = Query(self)
+            found = self._own_query = Query(self)
         return found
 
     def min_distance(self, q: np.ndarray) -> float | np.ndarray:
@@ -361,7 +270,8 @@ class Checker:
         best_a = np.zeros(n, dtype=np.int64)
         best_b = np.zeros(n, dtype=np.int64)
         wa, wb, normal = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
-        batch.witnesses(q, self._kin, self._shapes, self._sp, n, dist, best_a, best_b, wa, wb, normal)
+        plan = self.plan
+        batch.witnesses(q, plan.kin, plan.shapes, plan.shape_pairs, n, dist, best_a, best_b, wa, wb, normal)
         return dist, wa, wb, normal, best_a, best_b
 
     def distance_jacobian(self, q: np.ndarray) -> np.ndarray:
@@ -387,7 +297,7 @@ class Checker:
         for i, jid in enumerate(kin.joint_ids):
             jac[i + 1] = pin.getJointJacobian(model, data, int(jid), pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
             origin[i + 1] = data.oMi[int(jid)].translation
-        shape_joint = self._shapes[0]
+        shape_joint = self.plan.shapes.joint
         ja, jb = shape_joint[best_a] + 1, shape_joint[best_b] + 1
 
         def side(j, w):

@@ -30,16 +30,11 @@ pairs first, with only their joints posed before they are tested: :func:`first_p
 compute each pair with the same operations on the same inputs, so their distances agree bit for
 bit.
 
-Per-shape arrays (S shapes):
-``shape_joint (S,)`` compiled joint index (-1 = fixed to the world), ``shape_kind (S,)``,
-``shape_local (S, 16)`` packed params in the joint frame, ``seg_local (S, 10)``
-``[p0 (3), p1 - p0 (3), r_outer, r_inner, |d|², 1/|d|² (0 for a point)]`` in the joint frame,
-``need_world (S,)`` whether a general pair uses the shape's full packed params. The world
-segments are stored by columns, ``seg (10, S + ROW_PAD)`` (padding columns are zero).
-Per shape pair (K pairs, round ones first): ``sp = (sp_a, sp_b, sp_pair (K,), static (5, K))`` with
-``static`` = r_outer_a + r_outer_b, |d_a|², |d_b|², 1/|d_a|², 1/|d_b|²; ``n_round``.
-Rows (:func:`plan_rows`): ``rows = (row_a, row_b0, row_len, row_off (G,), row_index (n_round,))``,
-uint64, ``row_index[k]`` the position of round pair ``k`` in the row buffer.
+The kernels' arguments are the named tuples of :mod:`elcaps.check.layout` (``kin``: KinArrays,
+``shapes``: Shapes, ``sp``: ShapePairs, ``rows``: Rows, ``first``: FirstPoses, ``scratch``:
+Scratch), built once by :func:`elcaps.check.plan.plan_checker`; their slots are named there
+(``SEG_*``, ``STATIC_*``, ``GATHER_*``) and in :mod:`elcaps.geometry.shapes` (``P_*``). The world
+segments are stored by columns, ``scratch.seg (SEG_SIZE, S + ROW_PAD)`` (padding columns are zero).
 """
 
 from __future__ import annotations
@@ -49,7 +44,34 @@ import numpy as np
 
 from ..geometry.narrowphase.kernels import general_value_bounded, overlap_fast, paper_collide, signed_distance
 from ..geometry.narrowphase.segment import segment_params_core
+from ..geometry.shapes import P_CENTER, P_HALF, P_ROT, PACKED_SIZE
 from ..robot.kinematics import joint_placements_one
+from .layout import (
+    GATHER_DA,
+    GATHER_DB,
+    GATHER_R,
+    GATHER_SIZE,
+    SEG_D,
+    SEG_INV_LEN2,
+    SEG_LEN2,
+    SEG_MOVING,
+    SEG_P0,
+    SEG_R_INNER,
+    SEG_R_OUTER,
+    SEG_SIZE,
+    STATIC_INV_A,
+    STATIC_INV_B,
+    STATIC_LEN2_A,
+    STATIC_LEN2_B,
+    STATIC_R_OUTER,
+    Compiled,
+    FirstPoses,
+    KinArrays,
+    Rows,
+    Scratch,
+    ShapePairs,
+    Shapes,
+)
 
 CHUNK = 64  # configurations per parallel work item (at most; see chunk_size)
 ROW_PAD = 8  # a row's length is a multiple of this: 8 doubles, one AVX-512 vector (two AVX2 ones)
@@ -90,9 +112,11 @@ def _round_distance(rx, ry, rz, dx, dy, dz, ex, ey, ez, a, e, inv_a, inv_e):
 @nb.njit(cache=True, inline="always", error_model="numpy")
 def segment_distance(seg, a, b):
     """Distance between the axis segments of shapes ``a`` and ``b`` (columns of ``seg (10, S)``)."""
-    return _round_distance(seg[0, a] - seg[0, b], seg[1, a] - seg[1, b], seg[2, a] - seg[2, b],
-                           seg[3, a], seg[4, a], seg[5, a], seg[3, b], seg[4, b], seg[5, b],
-                           seg[8, a], seg[8, b], seg[9, a], seg[9, b])
+    return _round_distance(seg[SEG_P0, a] - seg[SEG_P0, b], seg[SEG_P0 + 1, a] - seg[SEG_P0 + 1, b],
+                           seg[SEG_P0 + 2, a] - seg[SEG_P0 + 2, b],
+                           seg[SEG_D, a], seg[SEG_D + 1, a], seg[SEG_D + 2, a], seg[SEG_D, b], seg[SEG_D + 1, b],
+                           seg[SEG_D + 2, b], seg[SEG_LEN2, a], seg[SEG_LEN2, b], seg[SEG_INV_LEN2, a],
+                           seg[SEG_INV_LEN2, b])
 
 
 def plan_rows(sp_a: np.ndarray, sp_b: np.ndarray, n_round: int) -> tuple[np.ndarray, ...]:
@@ -133,19 +157,18 @@ def plan_rows(sp_a: np.ndarray, sp_b: np.ndarray, n_round: int) -> tuple[np.ndar
 def round_rows(seg, rows, buf):
     """Signed distances of the round pairs by rows: ``buf[row_off[g] + j]`` is the pair
     (``row_a[g]``, ``row_b0[g] + j``), ``j < row_len[g]``. The inner loop is SIMD-vectorised."""
-    row_a, row_b0, row_len, row_off, _ = rows
-    for g in range(row_a.shape[0]):
-        a = row_a[g]
-        b0 = row_b0[g]
-        o = row_off[g]
-        ax, ay, az = seg[0, a], seg[1, a], seg[2, a]
-        ux, uy, uz = seg[3, a], seg[4, a], seg[5, a]
-        ra, la, ila = seg[6, a], seg[8, a], seg[9, a]
-        for j in range(row_len[g]):
+    for g in range(rows.a.shape[0]):
+        a = rows.a[g]
+        b0 = rows.b0[g]
+        o = rows.offset[g]
+        ax, ay, az = seg[SEG_P0, a], seg[SEG_P0 + 1, a], seg[SEG_P0 + 2, a]
+        ux, uy, uz = seg[SEG_D, a], seg[SEG_D + 1, a], seg[SEG_D + 2, a]
+        ra, la, ila = seg[SEG_R_OUTER, a], seg[SEG_LEN2, a], seg[SEG_INV_LEN2, a]
+        for j in range(rows.length[g]):
             b = b0 + _U(j)
-            buf[o + _U(j)] = _round_distance(ax - seg[0, b], ay - seg[1, b], az - seg[2, b], ux, uy, uz,
-                                             seg[3, b], seg[4, b], seg[5, b], la, seg[8, b], ila,
-                                             seg[9, b]) - (ra + seg[6, b])
+            buf[o + _U(j)] = _round_distance(ax - seg[SEG_P0, b], ay - seg[SEG_P0 + 1, b], az - seg[SEG_P0 + 2, b],
+                                             ux, uy, uz, seg[SEG_D, b], seg[SEG_D + 1, b], seg[SEG_D + 2, b], la,
+                                             seg[SEG_LEN2, b], ila, seg[SEG_INV_LEN2, b]) - (ra + seg[SEG_R_OUTER, b])
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath=_ROUND_FLAGS)
@@ -159,19 +182,16 @@ def round_block(seg, sp_a, sp_b, static, k0, k1, gather, dist):
     for k in range(k0, k1):
         a = sp_a[k]
         b = sp_b[k]
-        gather[0, k] = seg[0, a] - seg[0, b]
-        gather[1, k] = seg[1, a] - seg[1, b]
-        gather[2, k] = seg[2, a] - seg[2, b]
-        gather[3, k] = seg[3, a]
-        gather[4, k] = seg[4, a]
-        gather[5, k] = seg[5, a]
-        gather[6, k] = seg[3, b]
-        gather[7, k] = seg[4, b]
-        gather[8, k] = seg[5, b]
+        for c in range(3):
+            gather[GATHER_R + c, k] = seg[SEG_P0 + c, a] - seg[SEG_P0 + c, b]
+            gather[GATHER_DA + c, k] = seg[SEG_D + c, a]
+            gather[GATHER_DB + c, k] = seg[SEG_D + c, b]
     for k in range(k0, k1):
-        dist[k] = _round_distance(gather[0, k], gather[1, k], gather[2, k], gather[3, k], gather[4, k],
-                                  gather[5, k], gather[6, k], gather[7, k], gather[8, k],
-                                  static[1, k], static[2, k], static[3, k], static[4, k]) - static[0, k]
+        dist[k] = _round_distance(gather[GATHER_R, k], gather[GATHER_R + 1, k], gather[GATHER_R + 2, k],
+                                  gather[GATHER_DA, k], gather[GATHER_DA + 1, k], gather[GATHER_DA + 2, k],
+                                  gather[GATHER_DB, k], gather[GATHER_DB + 1, k], gather[GATHER_DB + 2, k],
+                                  static[STATIC_LEN2_A, k], static[STATIC_LEN2_B, k], static[STATIC_INV_A, k],
+                                  static[STATIC_INV_B, k]) - static[STATIC_R_OUTER, k]
 
 
 @nb.njit(cache=True, inline="always")
@@ -179,17 +199,17 @@ def world_shape(s, oMi, shape_joint, shape_local, world):
     """World packed params ``world[s]`` of shape ``s`` from its joint's placement."""
     j = shape_joint[s]
     if j < 0:
-        for k in range(16):
+        for k in range(PACKED_SIZE):
             world[s, k] = shape_local[s, k]
         return
-    for a in range(3):
+    for a in range(3):  # (oMi[j]: [R row-major, t], elcaps.robot.kinematics)
         m0, m1, m2 = oMi[j, 3 * a], oMi[j, 3 * a + 1], oMi[j, 3 * a + 2]
-        world[s, a] = (oMi[j, 9 + a] + m0 * shape_local[s, 0] + m1 * shape_local[s, 1]
-                       + m2 * shape_local[s, 2])
+        world[s, P_CENTER + a] = (oMi[j, 9 + a] + m0 * shape_local[s, P_CENTER] + m1 * shape_local[s, P_CENTER + 1]
+                                  + m2 * shape_local[s, P_CENTER + 2])
         for b in range(3):
-            world[s, 3 + 3 * a + b] = (m0 * shape_local[s, 3 + b] + m1 * shape_local[s, 6 + b]
-                                       + m2 * shape_local[s, 9 + b])
-    for k in range(12, 16):
+            world[s, P_ROT + 3 * a + b] = (m0 * shape_local[s, P_ROT + b] + m1 * shape_local[s, P_ROT + 3 + b]
+                                           + m2 * shape_local[s, P_ROT + 6 + b])
+    for k in range(P_ROT + 9, P_HALF + 1):  # semi-axes and half length: unchanged
         world[s, k] = shape_local[s, k]
 
 
@@ -206,27 +226,26 @@ def world_shapes(oMi, shape_joint, shape_local, seg_local, need_world, world, se
                 continue
         j = shape_joint[s]
         if j < 0:
-            for k in range(6):
+            for k in range(SEG_MOVING):
                 seg[k, s] = seg_local[s, k]
         else:
-            x, y, z = seg_local[s, 0], seg_local[s, 1], seg_local[s, 2]
-            u, v, w = seg_local[s, 3], seg_local[s, 4], seg_local[s, 5]
+            x, y, z = seg_local[s, SEG_P0], seg_local[s, SEG_P0 + 1], seg_local[s, SEG_P0 + 2]
+            u, v, w = seg_local[s, SEG_D], seg_local[s, SEG_D + 1], seg_local[s, SEG_D + 2]
             for a in range(3):
                 m0, m1, m2 = oMi[j, 3 * a], oMi[j, 3 * a + 1], oMi[j, 3 * a + 2]
-                seg[a, s] = oMi[j, 9 + a] + m0 * x + m1 * y + m2 * z
-                seg[3 + a, s] = m0 * u + m1 * v + m2 * w
+                seg[SEG_P0 + a, s] = oMi[j, 9 + a] + m0 * x + m1 * y + m2 * z
+                seg[SEG_D + a, s] = m0 * u + m1 * v + m2 * w
         if need_world[s] and not lazy:
             world_shape(s, oMi, shape_joint, shape_local, world)
 
 
 @nb.njit(cache=True, inline="always")
 def _pose(q, i, kin, shapes, oMi, world, seg, lazy=False):
-    parent, code, idx_q, placement, axis = kin
-    shape_joint, _, shape_local, seg_local, need_world = shapes
-    every = need_world[:0]  # an empty selection (every joint, every shape), typed as in config_in_collision:
+    every = shapes.need_world[:0]  # an empty selection (every joint, every shape), typed as in config_in_collision:
     # one compiled specialisation of joint_placements_one and world_shapes serves both
-    joint_placements_one(q, i, parent, code, idx_q, placement, axis, oMi, every, bool(True))  # noqa: UP018
-    world_shapes(oMi, shape_joint, shape_local, seg_local, need_world, world, seg, bool(lazy), every,
+    joint_placements_one(q, i, kin.parent, kin.code, kin.idx_q, kin.placement, kin.axis, oMi, every,
+                         bool(True))  # noqa: UP018
+    world_shapes(oMi, shapes.joint, shapes.local, shapes.segment, shapes.need_world, world, seg, bool(lazy), every,
                  bool(True))  # noqa: UP018
 
 
@@ -242,11 +261,11 @@ def config_distances(q, i, kin, shapes, sp, rows, direct, cutoff, use_cutoff, sc
     exact distance when a cheaper lower bound already exceeds them: ``general_value_bounded``).
     The result is the exact minimum whatever the order, so it does not depend on it.
     """
-    oMi, world, seg, _, rowbuf, _ = scratch
-    _pose(q, i, kin, shapes, oMi, world, seg)
-    shape_kind = shapes[1]
-    sp_a, sp_b, sp_pair, _ = sp
-    row_index = rows[4]
+    world, seg, rowbuf = scratch.world, scratch.seg, scratch.buffer
+    _pose(q, i, kin, shapes, scratch.oMi, world, seg)
+    shape_kind = shapes.kind
+    sp_a, sp_b, sp_pair = sp.a, sp.b, sp.pair
+    row_index = rows.pair_slot
     n_round = row_index.shape[0]
     round_rows(seg, rows, rowbuf)
     if direct:
@@ -268,7 +287,7 @@ def config_distances(q, i, kin, shapes, sp, rows, direct, cutoff, use_cutoff, sc
         while k1 < sp_a.shape[0] and sp_pair[k1] == p:
             a = sp_a[k1]
             b = sp_b[k1]
-            lower[k1] = segment_distance(seg, a, b) - seg[6, a] - seg[6, b]  # outer capsules
+            lower[k1] = segment_distance(seg, a, b) - seg[SEG_R_OUTER, a] - seg[SEG_R_OUTER, b]  # outer capsules
             k1 += 1
         best = out[i, p]
         while True:  # best first: the shape pair whose outer capsules are closest
@@ -305,23 +324,21 @@ FIRST_GENERAL = 2  # general pairs tested first, likewise
 def _general_overlap(k0, k1, oMi, shapes, sp, seg, world, done):
     """Whether some general shape pair ``k0 <= k < k1`` overlaps (cheapest test first); computes
     shapes' world params lazily (``done[s]``)."""
-    shape_joint, shape_kind, shape_local, _, _ = shapes
-    sp_a, sp_b = sp[0], sp[1]
     for k in range(k0, k1):
-        a = sp_a[k]
-        b = sp_b[k]
+        a = sp.a[k]
+        b = sp.b[k]
         axis = segment_distance(seg, a, b)
-        if axis - seg[6, a] - seg[6, b] >= 0.0:
+        if axis - seg[SEG_R_OUTER, a] - seg[SEG_R_OUTER, b] >= 0.0:
             continue  # outer capsules apart
-        if axis - seg[7, a] - seg[7, b] < 0.0:
+        if axis - seg[SEG_R_INNER, a] - seg[SEG_R_INNER, b] < 0.0:
             return True  # inner capsules overlap
         if done[a] == 0.0:
-            world_shape(a, oMi, shape_joint, shape_local, world)
+            world_shape(a, oMi, shapes.joint, shapes.local, world)
             done[a] = 1.0
         if done[b] == 0.0:
-            world_shape(b, oMi, shape_joint, shape_local, world)
+            world_shape(b, oMi, shapes.joint, shapes.local, world)
             done[b] = 1.0
-        if overlap_fast(shape_kind[a], world[a], shape_kind[b], world[b]):
+        if overlap_fast(shapes.kind[a], world[a], shapes.kind[b], world[b]):
             return True
     return False
 
@@ -331,14 +348,12 @@ def config_in_collision_paper(q, i, kin, shapes, sp, scratch):
     """``method="paper"``: whether some shape pair collides at ``q[i]`` by the paper's test
     (:func:`~elcaps.geometry.narrowphase.kernels.paper_collide`), in the order of ``sp``, stopping
     at the first. A kernel of its own, so that the exact method never compiles the paper's tests."""
-    oMi, world, seg, _, _, _ = scratch
-    shape_kind = shapes[1]
-    sp_a, sp_b = sp[0], sp[1]
-    _pose(q, i, kin, shapes, oMi, world, seg)
-    for k in range(sp_a.shape[0]):
-        a = sp_a[k]
-        b = sp_b[k]
-        hit, _d = paper_collide(shape_kind[a], world[a], shape_kind[b], world[b])
+    world = scratch.world
+    _pose(q, i, kin, shapes, scratch.oMi, world, scratch.seg)
+    for k in range(sp.a.shape[0]):
+        a = sp.a[k]
+        b = sp.b[k]
+        hit, _d = paper_collide(shapes.kind[a], world[a], shapes.kind[b], world[b])
         if hit:
             return True
     return False
@@ -352,23 +367,22 @@ def config_in_collision(q, i, kin, shapes, sp, n_round, first, scratch):
     often colliding first); the first :data:`FIRST_ROUND` round pairs and the first
     :data:`FIRST_GENERAL` general pairs are tested before the poses of the other joints and shapes
     are computed (the rest of the round pairs then go by blocks of :data:`BLOCK`).
-    ``first = (first_joint (J,), first_shape (S,))`` marks the joints and shapes those pairs need
+    ``first`` (:class:`~elcaps.check.layout.FirstPoses`) marks the joints and shapes those pairs need
     (built once by the checker), so a configuration that collides there costs only their part of
     the kinematics. The round-pair distances are those of
     :func:`config_distances`, bit for bit.
     """
-    oMi, world, seg, gather, rdist, done = scratch
-    parent, code, idx_q, placement, axis = kin
-    shape_joint, _, shape_local, seg_local, need_world = shapes
-    sp_a, sp_b, _, static = sp
-    first_joint, first_shape = first
-    for s in range(shape_joint.shape[0]):
+    oMi, world, seg, gather, rdist, done = (scratch.oMi, scratch.world, scratch.seg, scratch.gather, scratch.buffer,
+                                            scratch.done)
+    sp_a, sp_b, static = sp.a, sp.b, sp.static
+    for s in range(shapes.joint.shape[0]):
         done[s] = 0.0  # world params of general shapes: computed when a pair needs them
     # (bool(...), int(...): flags and indices typed as values, not literals, so that one compiled
     # specialisation of each callee serves both phases)
-    joint_placements_one(q, i, parent, code, idx_q, placement, axis, oMi, first_joint, bool(True))  # noqa: UP018
-    world_shapes(oMi, shape_joint, shape_local, seg_local, need_world, world, seg, bool(True), first_shape,  # noqa: UP018
-                 bool(True))  # noqa: UP018
+    joint_placements_one(q, i, kin.parent, kin.code, kin.idx_q, kin.placement, kin.axis, oMi, first.joint,
+                         bool(True))  # noqa: UP018
+    world_shapes(oMi, shapes.joint, shapes.local, shapes.segment, shapes.need_world, world, seg, bool(True),  # noqa: UP018
+                 first.shape, bool(True))  # noqa: UP018
     k1 = min(FIRST_ROUND, n_round)
     round_block(seg, sp_a, sp_b, static, int(0), k1, gather, rdist)  # noqa: RUF046, UP018
     for k in range(k1):
@@ -377,9 +391,10 @@ def config_in_collision(q, i, kin, shapes, sp, n_round, first, scratch):
     g1 = min(n_round + FIRST_GENERAL, sp_a.shape[0])
     if _general_overlap(n_round, g1, oMi, shapes, sp, seg, world, done):
         return True
-    joint_placements_one(q, i, parent, code, idx_q, placement, axis, oMi, first_joint, bool(False))  # noqa: UP018
-    world_shapes(oMi, shape_joint, shape_local, seg_local, need_world, world, seg, bool(True), first_shape,  # noqa: UP018
-                 bool(False))  # noqa: UP018
+    joint_placements_one(q, i, kin.parent, kin.code, kin.idx_q, kin.placement, kin.axis, oMi, first.joint,
+                         bool(False))  # noqa: UP018
+    world_shapes(oMi, shapes.joint, shapes.local, shapes.segment, shapes.need_world, world, seg, bool(True),  # noqa: UP018
+                 first.shape, bool(False))  # noqa: UP018
     for k0 in range(FIRST_ROUND, n_round, BLOCK):
         k1 = min(k0 + BLOCK, n_round)
         round_block(seg, sp_a, sp_b, static, k0, k1, gather, rdist)
@@ -413,20 +428,20 @@ def _scratch(kin, shapes, n_gather, n_buffer):
     6–9 set here, padding columns zero), a (9, n_gather) gather (the round pairs of in_collision),
     a buffer of ``n_buffer`` values (distances: the rows' values, then the general pairs' lower
     bounds; in_collision: one per round pair), and per-shape flags (S,)."""
-    nj = kin[0].shape[0]
-    seg_local = shapes[3]
+    nj = kin.parent.shape[0]
+    seg_local = shapes.segment
     ns = seg_local.shape[0]
-    seg = np.zeros((10, ns + ROW_PAD))
+    seg = np.zeros((SEG_SIZE, ns + ROW_PAD))
     for s in range(ns):
-        for k in range(6, 10):
+        for k in range(SEG_MOVING, SEG_SIZE):
             seg[k, s] = seg_local[s, k]
-    return (np.empty((max(nj, 1), 12)), np.zeros((ns, 16)), seg,
-            np.empty((9, max(n_gather, ns, 3))), np.empty(n_buffer), np.zeros(ns))
+    return Scratch(np.empty((max(nj, 1), 12)), np.zeros((ns, PACKED_SIZE)), seg,
+                   np.empty((GATHER_SIZE, max(n_gather, ns, 3))), np.empty(n_buffer), np.zeros(ns))
 
 
 @nb.njit(cache=True, inline="always")
 def _row_buffer_size(rows):
-    row_len, row_off = rows[2], rows[3]
+    row_len, row_off = rows.length, rows.offset
     g = row_len.shape[0]
     n = np.int64(0)
     if g > 0:
@@ -440,7 +455,7 @@ def distances_batch(q, kin, shapes, sp, rows, direct, cutoff, use_cutoff, out, c
     configurations, see :func:`chunk_size`)."""
     n = q.shape[0]
     for c in nb.prange((n + chunk - 1) // chunk):
-        scratch = _scratch(kin, shapes, 0, max(_row_buffer_size(rows), sp[0].shape[0]))
+        scratch = _scratch(kin, shapes, 0, max(_row_buffer_size(rows), sp.a.shape[0]))
         for k in range(c * chunk, min(n, (c + 1) * chunk)):
             config_distances(q, k, kin, shapes, sp, rows, direct, cutoff, use_cutoff, scratch, out)
 
@@ -448,7 +463,7 @@ def distances_batch(q, kin, shapes, sp, rows, direct, cutoff, use_cutoff, out, c
 @nb.njit(cache=True)
 def distances_serial(q, kin, shapes, sp, rows, direct, cutoff, use_cutoff, out):
     """Same as :func:`distances_batch` on the calling thread (small batches, single calls)."""
-    scratch = _scratch(kin, shapes, 0, max(_row_buffer_size(rows), sp[0].shape[0]))
+    scratch = _scratch(kin, shapes, 0, max(_row_buffer_size(rows), sp.a.shape[0]))
     for k in range(q.shape[0]):
         config_distances(q, k, kin, shapes, sp, rows, direct, cutoff, use_cutoff, scratch, out)
 
@@ -511,16 +526,16 @@ def witnesses(q, kin, shapes, sp, n_pairs, dist, best_a, best_b, wa, wb, normal)
     Writes ``dist (P,)``, ``best_a, best_b (P,)`` shape indices, ``wa, wb, normal (P, 3)`` (world
     frame, unit normal from A to B).
     """
-    oMi, world, seg, _, _, _ = _scratch(kin, shapes, 0, 0)
-    parent, code, idx_q, placement, axis = kin
-    shape_joint, shape_kind, shape_local, seg_local, _ = shapes
-    need = np.ones(shape_joint.shape[0], dtype=np.bool_)
+    scratch = _scratch(kin, shapes, 0, 0)
+    oMi, world, seg = scratch.oMi, scratch.world, scratch.seg
+    shape_kind = shapes.kind
+    need = np.ones(shapes.joint.shape[0], dtype=np.bool_)
     # (values, not literals, and an empty selection: the specialisations of _pose)
-    joint_placements_one(q.reshape(1, -1), int(0), parent, code, idx_q, placement, axis, oMi,  # noqa: RUF046, UP018
-                         need[:0], bool(True))  # noqa: UP018
-    world_shapes(oMi, shape_joint, shape_local, seg_local, need, world, seg, bool(False), need[:0],  # noqa: UP018
+    joint_placements_one(q.reshape(1, -1), int(0), kin.parent, kin.code, kin.idx_q, kin.placement, kin.axis,  # noqa: RUF046, UP018
+                         oMi, need[:0], bool(True))  # noqa: UP018
+    world_shapes(oMi, shapes.joint, shapes.local, shapes.segment, need, world, seg, bool(False), need[:0],  # noqa: UP018
                  bool(True))  # noqa: UP018
-    sp_a, sp_b, sp_pair, _ = sp
+    sp_a, sp_b, sp_pair = sp.a, sp.b, sp.pair
     ta = np.empty(3)
     tb = np.empty(3)
     tn = np.empty(3)
@@ -596,45 +611,46 @@ def _useg(idata, k):
 
 @nb.njit(cache=True, inline="always")  # (views only: lets numba drop their refcounts)
 def _unpack(fdata, idata, bdata):
-    """The tuple form (kin, shapes, sp, sp_collision, rows, first) as views of the packed arrays."""
-    kin = (_iseg(idata, I_PARENT), _iseg(idata, I_CODE), _iseg(idata, I_IDX_Q), _fseg(idata, fdata, F_PLACEMENT, 12),
-           _fseg(idata, fdata, F_AXIS, 3))
-    shapes = (_iseg(idata, I_SHAPE_JOINT), _iseg(idata, I_SHAPE_KIND), _fseg(idata, fdata, F_SHAPE_LOCAL, 16),
-              _fseg(idata, fdata, F_SEG_LOCAL, 10), _bseg(idata, bdata, B_NEED_WORLD))
+    """The :class:`~elcaps.check.layout.Compiled` data as views of the packed arrays."""
+    kin = KinArrays(_iseg(idata, I_PARENT), _iseg(idata, I_CODE), _iseg(idata, I_IDX_Q),
+                    _fseg(idata, fdata, F_PLACEMENT, 12), _fseg(idata, fdata, F_AXIS, 3))
+    shapes = Shapes(_iseg(idata, I_SHAPE_JOINT), _iseg(idata, I_SHAPE_KIND),
+                    _fseg(idata, fdata, F_SHAPE_LOCAL, PACKED_SIZE), _fseg(idata, fdata, F_SEG_LOCAL, SEG_SIZE),
+                    _bseg(idata, bdata, B_NEED_WORLD))
     k = idata[2 * I_SP_A + 1]
-    sp = (_iseg(idata, I_SP_A), _iseg(idata, I_SP_B), _iseg(idata, I_SP_PAIR),
-          _fseg(idata, fdata, F_STATIC, max(k, 1)))
-    csp = (_iseg(idata, I_CSP_A), _iseg(idata, I_CSP_B), _iseg(idata, I_CSP_PAIR),
-           _fseg(idata, fdata, F_CSTATIC, max(k, 1)))
-    rows = (_useg(idata, I_ROW_A), _useg(idata, I_ROW_B0), _useg(idata, I_ROW_LEN), _useg(idata, I_ROW_OFF),
-            _useg(idata, I_ROW_INDEX))
-    first = (_bseg(idata, bdata, B_FIRST_JOINT), _bseg(idata, bdata, B_FIRST_SHAPE))
-    return kin, shapes, sp, csp, rows, first
+    sp = ShapePairs(_iseg(idata, I_SP_A), _iseg(idata, I_SP_B), _iseg(idata, I_SP_PAIR),
+                    _fseg(idata, fdata, F_STATIC, max(k, 1)))
+    csp = ShapePairs(_iseg(idata, I_CSP_A), _iseg(idata, I_CSP_B), _iseg(idata, I_CSP_PAIR),
+                     _fseg(idata, fdata, F_CSTATIC, max(k, 1)))
+    rows = Rows(_useg(idata, I_ROW_A), _useg(idata, I_ROW_B0), _useg(idata, I_ROW_LEN), _useg(idata, I_ROW_OFF),
+                _useg(idata, I_ROW_INDEX))
+    first = FirstPoses(_bseg(idata, bdata, B_FIRST_JOINT), _bseg(idata, bdata, B_FIRST_SHAPE))
+    return Compiled(kin, shapes, sp, csp, rows, first)
 
 
 def work_size(n_joints: int, n_shapes: int, n_gather: int, n_buffer: int) -> int:
     """Length of the ``work`` array of the packed kernels (the arrays of :func:`_scratch`)."""
-    return (max(n_joints, 1) * 12 + n_shapes * 16 + 10 * (n_shapes + ROW_PAD)
-            + 9 * max(n_gather, n_shapes, 3) + n_buffer + n_shapes)
+    return (max(n_joints, 1) * 12 + n_shapes * PACKED_SIZE + SEG_SIZE * (n_shapes + ROW_PAD)
+            + GATHER_SIZE * max(n_gather, n_shapes, 3) + n_buffer + n_shapes)
 
 
 @nb.njit(cache=True, inline="always")  # (views only: lets numba drop their refcounts)
 def _work_views(work, n_joints, n_shapes, n_gather, n_buffer):
-    """``(oMi, world, seg, gather, buffer, done)`` as views of ``work`` (the layout of :func:`_scratch`)."""
+    """The :class:`~elcaps.check.layout.Scratch` as views of ``work`` (the layout of :func:`_scratch`)."""
     o = 0
     oMi = work[o:o + max(n_joints, 1) * 12].reshape((max(n_joints, 1), 12))
     o += max(n_joints, 1) * 12
-    world = work[o:o + n_shapes * 16].reshape((n_shapes, 16))
-    o += n_shapes * 16
-    seg = work[o:o + 10 * (n_shapes + ROW_PAD)].reshape((10, n_shapes + ROW_PAD))
-    o += 10 * (n_shapes + ROW_PAD)
+    world = work[o:o + n_shapes * PACKED_SIZE].reshape((n_shapes, PACKED_SIZE))
+    o += n_shapes * PACKED_SIZE
+    seg = work[o:o + SEG_SIZE * (n_shapes + ROW_PAD)].reshape((SEG_SIZE, n_shapes + ROW_PAD))
+    o += SEG_SIZE * (n_shapes + ROW_PAD)
     ng = max(n_gather, n_shapes, 3)
-    gather = work[o:o + 9 * ng].reshape((9, ng))
-    o += 9 * ng
+    gather = work[o:o + GATHER_SIZE * ng].reshape((GATHER_SIZE, ng))
+    o += GATHER_SIZE * ng
     buf = work[o:o + n_buffer]
     o += n_buffer
     done = work[o:o + n_shapes]
-    return oMi, world, seg, gather, buf, done
+    return Scratch(oMi, world, seg, gather, buf, done)
 
 
 @nb.njit(cache=True, inline="always")  # (views only: lets numba drop their refcounts)
@@ -647,17 +663,17 @@ def _views(fdata, idata, bdata, work):
 
 @nb.njit(cache=True)
 def init_work(fdata, idata, bdata, work):
-    """Zero ``work`` and set the rows of the world segments that do not move (``seg[6:10]``).
+    """Zero ``work`` and set the rows of the world segments that do not move (``seg[SEG_MOVING:]``).
 
     Locates ``seg`` by the layout of :func:`_work_views` without building the other views (a few
     array views compile in a fraction of the time of all of them)."""
     work[:] = 0.0
     n_shapes = idata[2 * I_SHAPE_JOINT + 1]
-    seg_local = _fseg(idata, fdata, F_SEG_LOCAL, 10)
-    o = max(idata[2 * I_PARENT + 1], 1) * 12 + n_shapes * 16
+    seg_local = _fseg(idata, fdata, F_SEG_LOCAL, SEG_SIZE)
+    o = max(idata[2 * I_PARENT + 1], 1) * 12 + n_shapes * PACKED_SIZE
     width = n_shapes + ROW_PAD
     for s in range(n_shapes):
-        for k in range(6, 10):
+        for k in range(SEG_MOVING, SEG_SIZE):
             work[o + k * width + s] = seg_local[s, k]
 
 
@@ -693,10 +709,11 @@ def packed_distances(q, fdata, idata, bdata, work, cutoff, use_cutoff, validate,
     code = check_rows(q, idata) if validate else OK
     if code != OK:
         return code
-    (kin, shapes, sp, _, rows, _), scratch, meta = _views(fdata, idata, bdata, work)
+    data, scratch, meta = _views(fdata, idata, bdata, work)
     direct = meta[META_DIRECT] != 0
     for k in range(q.shape[0]):
-        config_distances(q, k, kin, shapes, sp, rows, direct, cutoff, use_cutoff, scratch, out)
+        config_distances(q, k, data.kin, data.shapes, data.shape_pairs, data.rows, direct, cutoff, use_cutoff,
+                         scratch, out)
     return OK
 
 
@@ -708,9 +725,10 @@ def packed_in_collision(q, fdata, idata, bdata, work, validate, out):
     code = check_rows(q, idata) if validate else OK
     if code != OK:
         return code
-    (kin, shapes, _, csp, _, first), scratch, meta = _views(fdata, idata, bdata, work)
+    data, scratch, meta = _views(fdata, idata, bdata, work)
     for k in range(q.shape[0]):
-        out[k] = config_in_collision(q, k, kin, shapes, csp, meta[META_N_ROUND], first, scratch)
+        out[k] = config_in_collision(q, k, data.kin, data.shapes, data.collision_pairs, meta[META_N_ROUND], data.first,
+                                     scratch)
     return OK
 
 
@@ -720,7 +738,7 @@ def packed_in_collision_paper(q, fdata, idata, bdata, work, validate, out):
     code = check_rows(q, idata) if validate else OK
     if code != OK:
         return code
-    (kin, shapes, _, csp, _, _), scratch, _ = _views(fdata, idata, bdata, work)
+    data, scratch, _ = _views(fdata, idata, bdata, work)
     for k in range(q.shape[0]):
-        out[k] = config_in_collision_paper(q, k, kin, shapes, csp, scratch)
+        out[k] = config_in_collision_paper(q, k, data.kin, data.shapes, data.collision_pairs, scratch)
     return OK

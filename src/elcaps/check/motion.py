@@ -51,6 +51,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InvalidValueError
+from ..geometry.shapes import P_AXIS, P_CENTER, P_HALF, P_RADII
 from .interpolate import InterpolationPlan, interpolate
 
 if TYPE_CHECKING:
@@ -208,8 +209,8 @@ def lever_arms(checker: Checker) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         frame = model.frames[robot.frame_ids[ls.link]]
         m = frame.placement
         _, p = ls.shape.transformed(m.rotation, m.translation).packed()
-        z = p[[5, 8, 11]]
-        reach = max(np.linalg.norm(p[0:3] - p[15] * z), np.linalg.norm(p[0:3] + p[15] * z)) + p[12:15].max()
+        z, c, h = p[P_AXIS], p[P_CENTER:P_CENTER + 3], p[P_HALF]
+        reach = max(np.linalg.norm(c - h * z), np.linalg.norm(c + h * z)) + p[P_RADII].max()
         jid = int(frame.parentJoint)
         arm = reach  # bound on |x - origin(jid)| for x in the shape
         while jid > 0:

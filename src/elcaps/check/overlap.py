@@ -26,38 +26,42 @@ import numba as nb
 import numpy as np
 
 from ..geometry.narrowphase.kernels import general_value_bounded, overlap_fast
+from ..geometry.shapes import P_A, P_B, P_C, P_CENTER, P_HALF, P_ROT
 from ..robot.kinematics import joint_placements_one
 from .exact.kernels import _center, geometry_pair_distance, geometry_pair_intersect, hull_intersect
 from .kernels import CHUNK, _pose, _scratch, round_block, segment_distance, world_shape
+from .layout import SEG_D, SEG_LEN2, SEG_P0, SEG_R_INNER, SEG_R_OUTER, KinArrays, ShapePairs
 
 
 @nb.njit(cache=True, inline="always")
 def _spheres_apart(seg, a, b, cutoff) -> bool:
     """Whether the bounding spheres of shapes ``a``, ``b`` (centre: their axis segment's midpoint;
     radius: half its length plus the outer radius) are at least ``cutoff`` apart: then the shapes are."""
-    dx = seg[0, a] + 0.5 * seg[3, a] - seg[0, b] - 0.5 * seg[3, b]
-    dy = seg[1, a] + 0.5 * seg[4, a] - seg[1, b] - 0.5 * seg[4, b]
-    dz = seg[2, a] + 0.5 * seg[5, a] - seg[2, b] - 0.5 * seg[5, b]
-    rr = 0.5 * (math.sqrt(seg[8, a]) + math.sqrt(seg[8, b])) + seg[6, a] + seg[6, b] + cutoff
+    dx = seg[SEG_P0, a] + 0.5 * seg[SEG_D, a] - seg[SEG_P0, b] - 0.5 * seg[SEG_D, b]
+    dy = seg[SEG_P0 + 1, a] + 0.5 * seg[SEG_D + 1, a] - seg[SEG_P0 + 1, b] - 0.5 * seg[SEG_D + 1, b]
+    dz = seg[SEG_P0 + 2, a] + 0.5 * seg[SEG_D + 2, a] - seg[SEG_P0 + 2, b] - 0.5 * seg[SEG_D + 2, b]
+    rr = (0.5 * (math.sqrt(seg[SEG_LEN2, a]) + math.sqrt(seg[SEG_LEN2, b])) + seg[SEG_R_OUTER, a]
+          + seg[SEG_R_OUTER, b] + cutoff)
     return dx * dx + dy * dy + dz * dz >= rr * rr
 
 
 @nb.njit(cache=True, inline="always")
 def _support_norm(w, nx, ny, nz) -> float:
     """Support of a packed shape ``w (16,)`` (centre at 0) in direction ``n`` (not normalised): the
-    segment ``±w[15] z`` plus the ellipsoid of radii ``w[12:15]`` on the axes ``x, y, z`` (columns of
-    the rotation ``w[3:12]``, row-major) — every kind of :mod:`elcaps.geometry.shapes` has this form."""
-    ux = w[3] * nx + w[6] * ny + w[9] * nz
-    uy = w[4] * nx + w[7] * ny + w[10] * nz
-    uz = w[5] * nx + w[8] * ny + w[11] * nz
-    return w[15] * abs(uz) + math.sqrt((w[12] * ux) ** 2 + (w[13] * uy) ** 2 + (w[14] * uz) ** 2)
+    segment ``±w[P_HALF] z`` plus the ellipsoid of radii ``w[P_A], w[P_B], w[P_C]`` on the axes ``x, y, z``
+    (columns of the rotation at ``P_ROT``, row-major) — every kind of :mod:`elcaps.geometry.shapes` has this form."""
+    ux = w[P_ROT] * nx + w[P_ROT + 3] * ny + w[P_ROT + 6] * nz
+    uy = w[P_ROT + 1] * nx + w[P_ROT + 4] * ny + w[P_ROT + 7] * nz
+    uz = w[P_ROT + 2] * nx + w[P_ROT + 5] * ny + w[P_ROT + 8] * nz
+    return w[P_HALF] * abs(uz) + math.sqrt((w[P_A] * ux) ** 2 + (w[P_B] * uy) ** 2 + (w[P_C] * uz) ** 2)
 
 
 @nb.njit(cache=True, inline="always")
 def _apart_along(wa, wb, nx, ny, nz) -> bool:
     """Whether a plane normal to ``n`` separates the packed shapes ``wa``, ``wb`` (support functions;
     a relative margin of 1e-9 keeps rounding on the safe side)."""
-    gap = (wb[0] - wa[0]) * nx + (wb[1] - wa[1]) * ny + (wb[2] - wa[2]) * nz
+    gap = ((wb[P_CENTER] - wa[P_CENTER]) * nx + (wb[P_CENTER + 1] - wa[P_CENTER + 1]) * ny
+           + (wb[P_CENTER + 2] - wa[P_CENTER + 2]) * nz)
     reach = _support_norm(wa, nx, ny, nz) + _support_norm(wb, nx, ny, nz)
     return gap > 0.0 and reach < gap * (1.0 - 1e-9)
 
@@ -72,12 +76,14 @@ def _plane_apart(seg, a, b, wa, wb) -> bool:
     """Whether a plane separates shapes ``a``, ``b``: tried normal to the centres' offset, then along
     the offset of their axis segments' closest points (``seg`` columns; approximate closest points are
     fine: any normal gives a certified answer)."""
-    if _apart_along(wa, wb, wb[0] - wa[0], wb[1] - wa[1], wb[2] - wa[2]):
+    if _apart_along(wa, wb, wb[P_CENTER] - wa[P_CENTER], wb[P_CENTER + 1] - wa[P_CENTER + 1],
+                    wb[P_CENTER + 2] - wa[P_CENTER + 2]):
         return True
-    dax, day, daz = seg[3, a], seg[4, a], seg[5, a]
-    dbx, dby, dbz = seg[3, b], seg[4, b], seg[5, b]
-    rx, ry, rz = seg[0, a] - seg[0, b], seg[1, a] - seg[1, b], seg[2, a] - seg[2, b]
-    aa, bb = seg[8, a], seg[8, b]
+    dax, day, daz = seg[SEG_D, a], seg[SEG_D + 1, a], seg[SEG_D + 2, a]
+    dbx, dby, dbz = seg[SEG_D, b], seg[SEG_D + 1, b], seg[SEG_D + 2, b]
+    rx, ry = seg[SEG_P0, a] - seg[SEG_P0, b], seg[SEG_P0 + 1, a] - seg[SEG_P0 + 1, b]
+    rz = seg[SEG_P0 + 2, a] - seg[SEG_P0 + 2, b]
+    aa, bb = seg[SEG_LEN2, a], seg[SEG_LEN2, b]
     ab = dax * dbx + day * dby + daz * dbz
     ar = dax * rx + day * ry + daz * rz
     br = dbx * rx + dby * ry + dbz * rz
@@ -85,9 +91,9 @@ def _plane_apart(seg, a, b, wa, wb) -> bool:
     t = _clamp01((ab * br - ar * bb) / den) if den > 1e-300 else 0.0
     u = _clamp01((ab * t + br) / bb) if bb > 0.0 else 0.0
     t = _clamp01((ab * u - ar) / aa) if aa > 0.0 else 0.0
-    nx = seg[0, b] + u * dbx - seg[0, a] - t * dax
-    ny = seg[1, b] + u * dby - seg[1, a] - t * day
-    nz = seg[2, b] + u * dbz - seg[2, a] - t * daz
+    nx = seg[SEG_P0, b] + u * dbx - seg[SEG_P0, a] - t * dax
+    ny = seg[SEG_P0 + 1, b] + u * dby - seg[SEG_P0 + 1, a] - t * day
+    nz = seg[SEG_P0 + 2, b] + u * dbz - seg[SEG_P0 + 2, a] - t * daz
     return _apart_along(wa, wb, nx, ny, nz)
 
 
@@ -97,9 +103,9 @@ def _shape_pair_close(k, a, b, n_round, shape_kind, shape_joint, shape_local, oM
     if _spheres_apart(seg, a, b, 0.0):
         return False
     axis = segment_distance(seg, a, b)
-    if axis - seg[6, a] - seg[6, b] >= 0.0:
+    if axis - seg[SEG_R_OUTER, a] - seg[SEG_R_OUTER, b] >= 0.0:
         return False  # outer capsules apart
-    if k < n_round or axis - seg[7, a] - seg[7, b] < 0.0:
+    if k < n_round or axis - seg[SEG_R_INNER, a] - seg[SEG_R_INNER, b] < 0.0:
         return True  # round shapes (exact), or inner capsules overlap
     if done[a] == 0.0:
         world_shape(a, oMi, shape_joint, shape_local, world)
@@ -128,14 +134,13 @@ def hulls_in_collision_batch(q, kin, shapes, sp, n_round, hull_kin, gjoint, V, N
     packed hulls, pair ``p`` owning geometry pairs ``gpairs[poff[p]:poff[p + 1]]``).
     """
     n = q.shape[0]
-    shape_joint, shape_kind, shape_local, _, _ = shapes
-    sp_a, sp_b, sp_pair, _ = sp
-    parent, code, idx_q, placement, axis = hull_kin
-    nj = parent.shape[0]
+    shape_joint, shape_kind, shape_local = shapes.joint, shapes.kind, shapes.local
+    sp_a, sp_b, sp_pair = sp.a, sp.b, sp.pair
+    nj = hull_kin.parent.shape[0]
     npairs = poff.shape[0] - 1
     for c in nb.prange((n + chunk - 1) // chunk):
         scratch = _scratch(kin, shapes, n_round, n_round)
-        oMi, world, seg, _, _, done = scratch
+        oMi, world, seg, done = scratch.oMi, scratch.world, scratch.seg, scratch.done
         hMi = np.zeros((nj + 1, 12))
         hMi[nj, 0] = hMi[nj, 4] = hMi[nj, 8] = 1.0
         decided = np.zeros(npairs, dtype=np.bool_)
@@ -158,7 +163,8 @@ def hulls_in_collision_batch(q, kin, shapes, sp, n_round, hull_kin, gjoint, V, N
                     continue
                 decided[p] = True
                 if not posed:
-                    joint_placements_one(q, i, parent, code, idx_q, placement, axis, hMi)
+                    joint_placements_one(q, i, hull_kin.parent, hull_kin.code, hull_kin.idx_q, hull_kin.placement,
+                                         hull_kin.axis, hMi)
                     posed = True
                 for g in range(poff[p], poff[p + 1]):
                     ga = gpairs[g, 0]
@@ -180,14 +186,13 @@ def hulls_near_batch(q, kin, shapes, sp, n_round, hull_kin, gjoint, V, NB, NO, o
     ``"meshes"`` tier's hull filter (``geometry_hits_batch``) in one compiled pass. Arguments as
     :func:`hulls_in_collision_batch`."""
     n = q.shape[0]
-    shape_joint, shape_kind, shape_local, _, _ = shapes
-    sp_a, sp_b, sp_pair, _ = sp
-    parent, code, idx_q, placement, axis = hull_kin
-    nj = parent.shape[0]
+    shape_joint, shape_kind, shape_local = shapes.joint, shapes.kind, shapes.local
+    sp_a, sp_b, sp_pair = sp.a, sp.b, sp.pair
+    nj = hull_kin.parent.shape[0]
     npairs = poff.shape[0] - 1
     for c in nb.prange((n + chunk - 1) // chunk):
         scratch = _scratch(kin, shapes, n_round, n_round)
-        oMi, world, seg, _, _, done = scratch
+        oMi, world, seg, done = scratch.oMi, scratch.world, scratch.seg, scratch.done
         hMi = np.zeros((nj + 1, 12))
         hMi[nj, 0] = hMi[nj, 4] = hMi[nj, 8] = 1.0
         wa = np.empty(3)
@@ -209,7 +214,8 @@ def hulls_near_batch(q, kin, shapes, sp, n_round, hull_kin, gjoint, V, NB, NO, o
                     continue
                 decided[p] = True
                 if not posed:
-                    joint_placements_one(q, i, parent, code, idx_q, placement, axis, hMi)
+                    joint_placements_one(q, i, hull_kin.parent, hull_kin.code, hull_kin.idx_q, hull_kin.placement,
+                                         hull_kin.axis, hMi)
                     posed = True
                 for g in range(poff[p], poff[p + 1]):
                     a = gpairs[g, 0]
@@ -242,9 +248,9 @@ def in_collision_meshes(checker, Q: np.ndarray) -> np.ndarray:
     near = np.zeros((Q.shape[0], len(tier.geometry_pairs)), dtype=np.bool_)
     chunk = max(1, min(CHUNK, Q.shape[0] // (4 * nb.get_num_threads())))
     with nb.parallel_chunksize(1):
-        hulls_near_batch(Q, checker._kin, checker._shapes, hulls_order(checker), checker._n_round,
-                         (k.parent, k.code, k.idx_q, k.placement, k.axis), *tier._kernel_args()[5:], MESH_MARGIN,
-                         near, chunk)
+        hulls_near_batch(Q, checker.plan.kin, checker.plan.shapes, hulls_order(checker), checker.plan.n_round,
+                         KinArrays(k.parent, k.code, k.idx_q, k.placement, k.axis), *tier._kernel_args()[5:],
+                         MESH_MARGIN, near, chunk)  # type: ignore[call-arg]  # (numba Dispatcher, *args)
     out = np.zeros(Q.shape[0], dtype=np.bool_)
     model, data, gm, gd = checker.robot.model, tier._data, tier._geom_model, tier._geom_data
     rows, cols = np.nonzero(near)
@@ -267,21 +273,22 @@ ORDER_SAMPLES = 256  # random configurations that order the pairs of the fused p
 ORDER_SEED = 20261213
 
 
-def hulls_order(checker) -> tuple[np.ndarray, ...]:
-    """The checker's in_collision shape pairs (``_sp_collision``) reordered for the fused pass: link pairs
+def hulls_order(checker) -> ShapePairs:
+    """The checker's in_collision shape pairs (``plan.collision_pairs``) reordered for the fused pass: link pairs
     whose hulls collide most often on :data:`ORDER_SAMPLES` random configurations first (stable, so
     the checker's order otherwise). Cached on the checker. The result never depends on the order."""
     found = checker.__dict__.get("_hulls_order")
     if found is None:
         sample = np.ascontiguousarray(checker.robot.random_configurations(ORDER_SAMPLES, seed=ORDER_SEED))
         often = checker.colliding_pairs(sample).mean(axis=0)
-        sa, sb, spp, static = checker._sp_collision
-        nr = checker._n_round
+        sa, sb, spp, static = checker.plan.collision_pairs
+        nr = checker.plan.n_round
         order = np.concatenate([np.argsort(-often[spp[:nr]], kind="stable"),
                                 nr + np.argsort(-often[spp[nr:]], kind="stable")])
-        found = checker.__dict__["_hulls_order"] = (np.ascontiguousarray(sa[order]), np.ascontiguousarray(sb[order]),
-                                                    np.ascontiguousarray(spp[order]),
-                                                    np.ascontiguousarray(static[:, order]))
+        found = checker.__dict__["_hulls_order"] = ShapePairs(np.ascontiguousarray(sa[order]),
+                                                              np.ascontiguousarray(sb[order]),
+                                                              np.ascontiguousarray(spp[order]),
+                                                              np.ascontiguousarray(static[:, order]))
     return found
 
 
@@ -295,24 +302,25 @@ def in_collision_hulls(checker, Q: np.ndarray) -> np.ndarray:
     out = np.empty(Q.shape[0], dtype=np.bool_)
     chunk = max(1, min(CHUNK, Q.shape[0] // (4 * nb.get_num_threads())))
     with nb.parallel_chunksize(1):
-        hulls_in_collision_batch(Q, checker._kin, checker._shapes, sp, checker._n_round,
-                                 (k.parent, k.code, k.idx_q, k.placement, k.axis), *tier._kernel_args()[5:], out,
-                                 chunk)
+        hulls_in_collision_batch(Q, checker.plan.kin, checker.plan.shapes, sp, checker.plan.n_round,
+                                 KinArrays(k.parent, k.code, k.idx_q, k.placement, k.axis), *tier._kernel_args()[5:],
+                                 out, chunk)  # type: ignore[call-arg]  # (numba Dispatcher, *args)
     return out
 
 
 @nb.njit(cache=True, error_model="numpy")
 def config_flags(q, i, kin, shapes, sp, n_round, cutoff, scratch, out):
     """``out[i] (P,)`` bool: link pairs with a shape pair closer than ``cutoff`` at ``q[i]``."""
-    oMi, world, seg, gather, rdist, done = scratch
-    shape_joint, shape_kind, shape_local, _, _ = shapes
-    sp_a, sp_b, sp_pair, static = sp
+    oMi, world, seg, done = scratch.oMi, scratch.world, scratch.seg, scratch.done
+    shape_joint, shape_kind, shape_local = shapes.joint, shapes.kind, shapes.local
+    sp_a, sp_b, sp_pair = sp.a, sp.b, sp.pair
+    rdist = scratch.buffer
     _pose(q, i, kin, shapes, oMi, world, seg, True)
     for s in range(shape_joint.shape[0]):
         done[s] = 0.0
     for p in range(out.shape[1]):
         out[i, p] = False
-    round_block(seg, sp_a, sp_b, static, 0, n_round, gather, rdist)
+    round_block(seg, sp_a, sp_b, sp.static, 0, n_round, scratch.gather, rdist)
     for k in range(n_round):
         if rdist[k] < cutoff:
             out[i, sp_pair[k]] = True
@@ -325,9 +333,9 @@ def config_flags(q, i, kin, shapes, sp, n_round, cutoff, scratch, out):
         if _spheres_apart(seg, a, b, cutoff):
             continue
         axis = segment_distance(seg, a, b)
-        if axis - seg[6, a] - seg[6, b] >= cutoff:
+        if axis - seg[SEG_R_OUTER, a] - seg[SEG_R_OUTER, b] >= cutoff:
             continue  # outer capsules apart
-        if axis - seg[7, a] - seg[7, b] < cutoff:
+        if axis - seg[SEG_R_INNER, a] - seg[SEG_R_INNER, b] < cutoff:
             out[i, p] = True  # inner capsules within the cutoff
             continue
         if done[a] == 0.0:

@@ -23,7 +23,7 @@ the GIL during the call, so concurrent calls are serialised, not corrupted).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -39,33 +39,31 @@ _F64 = np.dtype(np.float64)
 def pack(checker: Checker) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     """The checker's compiled data as ``(fdata float64, idata int64, bdata uint8, work_length)``
     (the layout of :mod:`elcaps.check.kernels`' packed form)."""
-    parent, code, idx_q, placement, axis = checker._kin
-    shape_joint, shape_kind, shape_local, seg_local, need_world = checker._shapes
-    sp_a, sp_b, sp_pair, static = checker._sp
-    csp_a, csp_b, csp_pair, cstatic = checker._sp_collision
-    row_a, row_b0, row_len, row_off, row_index = checker._rows
-    first_joint, first_shape = checker._first
+    plan = checker.plan
+    parent, code, idx_q, placement, axis = plan.kin
+    sp, csp, rows, first = plan.shape_pairs, plan.collision_pairs, plan.rows, plan.first
     robot = checker.robot
     unit = [x for sl in robot._unit_slices for x in (sl.start, sl.stop - sl.start)]
-    n_round = int(checker._n_round)
-    n_rows = int(row_off[-1] + row_len[-1]) if len(row_len) else 0
-    n_buffer = max(n_rows, len(sp_a), n_round)
+    n_round = plan.n_round
+    n_rows = int(rows.offset[-1] + rows.length[-1]) if len(rows.length) else 0
+    n_buffer = max(n_rows, len(sp.a), n_round)
     meta = [0] * 7
     meta[K.META_NQ] = robot.nq
     meta[K.META_N_ROUND] = n_round
-    meta[K.META_DIRECT] = int(bool(checker._direct))
+    meta[K.META_DIRECT] = int(plan.direct)
     meta[K.META_PAPER] = int(checker.method == "paper")
     meta[K.META_N_PAIRS] = checker.n_pairs
     meta[K.META_N_BUFFER] = n_buffer
     meta[K.META_N_GATHER] = n_round
-    ints = {K.I_PARENT: parent, K.I_CODE: code, K.I_IDX_Q: idx_q, K.I_SHAPE_JOINT: shape_joint,
-            K.I_SHAPE_KIND: shape_kind, K.I_SP_A: sp_a, K.I_SP_B: sp_b, K.I_SP_PAIR: sp_pair,
-            K.I_CSP_A: csp_a, K.I_CSP_B: csp_b, K.I_CSP_PAIR: csp_pair, K.I_ROW_A: row_a, K.I_ROW_B0: row_b0,
-            K.I_ROW_LEN: row_len, K.I_ROW_OFF: row_off, K.I_ROW_INDEX: row_index, K.I_UNIT: unit,
+    shapes = plan.shapes
+    ints = {K.I_PARENT: parent, K.I_CODE: code, K.I_IDX_Q: idx_q, K.I_SHAPE_JOINT: shapes.joint,
+            K.I_SHAPE_KIND: shapes.kind, K.I_SP_A: sp.a, K.I_SP_B: sp.b, K.I_SP_PAIR: sp.pair,
+            K.I_CSP_A: csp.a, K.I_CSP_B: csp.b, K.I_CSP_PAIR: csp.pair, K.I_ROW_A: rows.a, K.I_ROW_B0: rows.b0,
+            K.I_ROW_LEN: rows.length, K.I_ROW_OFF: rows.offset, K.I_ROW_INDEX: rows.pair_slot, K.I_UNIT: unit,
             K.I_META: meta}
-    floats = {K.F_PLACEMENT: placement, K.F_AXIS: axis, K.F_SHAPE_LOCAL: shape_local, K.F_SEG_LOCAL: seg_local,
-              K.F_STATIC: static, K.F_CSTATIC: cstatic}
-    bools = {K.B_NEED_WORLD: need_world, K.B_FIRST_JOINT: first_joint, K.B_FIRST_SHAPE: first_shape}
+    floats = {K.F_PLACEMENT: placement, K.F_AXIS: axis, K.F_SHAPE_LOCAL: shapes.local,
+              K.F_SEG_LOCAL: shapes.segment, K.F_STATIC: sp.static, K.F_CSTATIC: csp.static}
+    bools = {K.B_NEED_WORLD: shapes.need_world, K.B_FIRST_JOINT: first.joint, K.B_FIRST_SHAPE: first.shape}
     header = np.zeros(2 * K.N_SEGMENTS, dtype=np.int64)
     parts: dict[str, list[np.ndarray]] = {"i": [header], "f": [], "b": []}
     sizes = {"i": len(header), "f": 0, "b": 0}
@@ -78,7 +76,7 @@ def pack(checker: Checker) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     idata = np.concatenate(parts["i"])
     fdata = np.concatenate(parts["f"])
     bdata = np.concatenate(parts["b"]) if parts["b"] else np.zeros(0, dtype=np.uint8)
-    work = K.work_size(len(parent), len(shape_joint), n_round, n_buffer)
+    work = K.work_size(len(parent), len(shapes.joint), n_round, n_buffer)
     return fdata, idata, bdata, work
 
 
@@ -102,7 +100,7 @@ class Query:
         # the paper's tests are a kernel of their own (compiled only for method="paper")
         self._collide = K.packed_in_collision_paper if checker.method == "paper" else K.packed_in_collision
 
-    def _rows(self, q: np.ndarray) -> np.ndarray:
+    def _rows(self, q: Any) -> np.ndarray:
         """``q`` as (N, nq) float64 C-contiguous, through the checker's full validation."""
         Q, _ = self.checker.robot.check_configurations(q)
         return np.ascontiguousarray(Q)
@@ -141,7 +139,7 @@ class Query:
         d = self.distances(q)
         return float(d.min()) if len(d) else float("inf")
 
-    def _single(self, q: object) -> np.ndarray:
+    def _single(self, q: Any) -> np.ndarray:
         Q = self._rows(q)
         if Q.shape[0] != 1 or np.ndim(q) != 1:
             raise InvalidValueError("q shape", tuple(np.shape(q)), f"one configuration ({self._nq},)")

@@ -24,38 +24,46 @@ if TYPE_CHECKING:
     from .checker import Checker
 
 
+@nb.njit(cache=True)
+def _reduce_chunk(q, k0, k1, fdata, idata, bdata, n_work, value, index, count):
+    """:func:`reduce_batch` for configurations ``k0 <= k < k1``, with scratch of its own."""
+    meta = K._iseg(idata, K.I_META)
+    n_pairs = meta[K.META_N_PAIRS]
+    direct = meta[K.META_DIRECT] != 0
+    work = np.empty(n_work)
+    K.init_work(fdata, idata, bdata, work)
+    data, scratch, _ = K._views(fdata, idata, bdata, work)
+    qrow = np.empty((1, q.shape[1]))
+    row = np.empty((1, n_pairs))
+    for k in range(k0, k1):
+        for j in range(q.shape[1]):
+            qrow[0, j] = q[k, j]
+        K.config_distances(qrow, 0, data.kin, data.shapes, data.shape_pairs, data.rows, direct, 0.0, False, scratch,
+                           row)
+        best = np.inf
+        at = -1
+        hits = 0
+        for p in range(n_pairs):
+            d = row[0, p]
+            if d < best:
+                best = d
+                at = p
+            if d < 0.0:
+                hits += 1
+        value[k] = best
+        index[k] = at
+        count[k] = hits
+
+
 @nb.njit(cache=True, parallel=True)
 def reduce_batch(q, fdata, idata, bdata, n_work, chunk, value, index, count):
     """Per configuration of ``q (N, nq)`` (validated): ``value (N,)`` the smallest link-pair distance
     (``inf`` without pairs), ``index (N,)`` the first pair attaining it (-1 without pairs) and
-    ``count (N,)`` int32 the number of pairs with distance < 0. Parallel over chunks of ``chunk``."""
+    ``count (N,)`` int32 the number of pairs with distance < 0. Parallel over chunks of ``chunk``
+    (each chunk: :func:`_reduce_chunk`, its own scratch)."""
     n = q.shape[0]
-    meta = K._iseg(idata, K.I_META)
-    n_pairs = meta[K.META_N_PAIRS]
-    direct = meta[K.META_DIRECT] != 0
     for c in nb.prange((n + chunk - 1) // chunk):
-        work = np.empty(n_work)
-        K.init_work(fdata, idata, bdata, work)
-        (kin, shapes, sp, _, rows, _), scratch, _ = K._views(fdata, idata, bdata, work)
-        qrow = np.empty((1, q.shape[1]))
-        row = np.empty((1, n_pairs))
-        for k in range(c * chunk, min(n, (c + 1) * chunk)):
-            for j in range(q.shape[1]):
-                qrow[0, j] = q[k, j]
-            K.config_distances(qrow, 0, kin, shapes, sp, rows, direct, 0.0, False, scratch, row)
-            best = np.inf
-            at = -1
-            hits = 0
-            for p in range(n_pairs):
-                d = row[0, p]
-                if d < best:
-                    best = d
-                    at = p
-                if d < 0.0:
-                    hits += 1
-            value[k] = best
-            index[k] = at
-            count[k] = hits
+        _reduce_chunk(q, c * chunk, min(n, (c + 1) * chunk), fdata, idata, bdata, n_work, value, index, count)
 
 
 def reduce(checker: Checker, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -86,7 +94,7 @@ def closest_pair(checker: Checker, q: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return (value[0], index[0]) if single else (value, index)
 
 
-def colliding_counts(checker: Checker, q: np.ndarray) -> np.ndarray:
+def colliding_counts(checker: Checker, q: np.ndarray) -> np.ndarray | int:
     """Number of active pairs with distance < 0 per configuration of ``q (N, nq)`` -> (N,) int32
     (an int for ``q (nq,)``), without the ``(N, P)`` matrix."""
     Q, single = checker.robot.check_configurations(q)

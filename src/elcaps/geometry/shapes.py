@@ -14,7 +14,8 @@ elliptical capsule     (a, b, c)                     length/2
 =====================  ============================  ==========
 
 The packed form is a ``kind`` code and a ``(16,)`` float64 vector
-``[center(3), rotation row-major(9), a, b, c, half_length]``; :data:`PACKED_SIZE` is 16.
+``[center(3), rotation row-major(9), a, b, c, half_length]``; :data:`PACKED_SIZE` is 16. Its slots
+are named once here (``P_*``); compiled kernels read them as compile-time constants.
 """
 
 from __future__ import annotations
@@ -30,6 +31,16 @@ from ..errors import InvalidValueError
 SPHERE, CAPSULE, ELLIPSOID, ELLIPTICAL_CAPSULE = 0, 1, 2, 3
 KIND_NAMES = ("sphere", "capsule", "ellipsoid", "elliptical_capsule")
 PACKED_SIZE = 16
+
+# Slots of the packed (16,) form. Rotation entry (r, c) is at P_ROT + 3 r + c; its third column
+# (the shape's axis z) is at P_AXIS_X, P_AXIS_Y, P_AXIS_Z.
+P_CENTER = 0  # center x, y, z: P_CENTER .. P_CENTER + 2
+P_ROT = 3  # rotation, row-major: P_ROT .. P_ROT + 8
+P_AXIS_X, P_AXIS_Y, P_AXIS_Z = 5, 8, 11
+P_A, P_B, P_C = 12, 13, 14  # semi-axes
+P_HALF = 15  # half the cylinder length
+P_RADII = slice(P_A, P_C + 1)  # (Python only: a, b, c)
+P_AXIS = [P_AXIS_X, P_AXIS_Y, P_AXIS_Z]  # (Python only: fancy index of z)
 
 
 MAX_EXTENT = 1e4
@@ -110,14 +121,14 @@ class Shape:
         """``(kind code, (16,) float64)`` for the compiled kernels."""
         center, rot, radii, half = self._frame()
         out = np.empty(PACKED_SIZE)
-        out[0:3] = center
-        out[3:12] = rot.reshape(9)
-        out[12:15] = radii
-        out[15] = half
+        out[P_CENTER:P_CENTER + 3] = center
+        out[P_ROT:P_ROT + 9] = rot.reshape(9)
+        out[P_RADII] = radii
+        out[P_HALF] = half
         return self.code, out
 
     # -- geometry -----------------------------------------------------------------------------
-    def contains(self, points: Any, tol: float = 0.0) -> np.ndarray:
+    def contains(self, points: Any, tol: float = 0.0) -> bool | np.ndarray:
         """Whether each point of ``points`` (K, 3) (or (3,)) lies inside, ``tol`` metres allowed.
 
         Returns a bool array (K,) (or a bool for a single point).
@@ -358,20 +369,22 @@ def _json_numbers(name: str, value: Any) -> None:
 def shape_from_packed(code: int, params: np.ndarray) -> Shape:
     """Inverse of :meth:`Shape.packed`: kind code and (16,) vector -> shape."""
     p = np.asarray(params, dtype=np.float64)
-    center, rot, (a, b, c), half = p[0:3], p[3:12].reshape(3, 3), p[12:15], p[15]
+    center, rot, (a, b, c), half = (p[P_CENTER:P_CENTER + 3], p[P_ROT:P_ROT + 9].reshape(3, 3), p[P_RADII],
+                                     p[P_HALF])
     if code == SPHERE:
         return Sphere(center, a)
     if code == CAPSULE:
         return Capsule(center - half * rot[:, 2], center + half * rot[:, 2], a)
     if code == ELLIPSOID:
-        return Ellipsoid(center, rot, (a, b, c))
+        return Ellipsoid(center, rot, np.array((a, b, c)))
     if code == ELLIPTICAL_CAPSULE:
         return EllipticalCapsule(center, rot, a, b, c, 2 * half)
     raise InvalidValueError("kind code", code, "0, 1, 2 or 3")
 
 
 __all__ = [
-    "CAPSULE", "ELLIPSOID", "ELLIPTICAL_CAPSULE", "KIND_NAMES", "PACKED_SIZE", "SPHERE",
+    "CAPSULE", "ELLIPSOID", "ELLIPTICAL_CAPSULE", "KIND_NAMES", "PACKED_SIZE", "P_A", "P_AXIS", "P_AXIS_X",
+    "P_AXIS_Y", "P_AXIS_Z", "P_B", "P_C", "P_CENTER", "P_HALF", "P_RADII", "P_ROT", "SPHERE",
     "Capsule", "Ellipsoid", "EllipticalCapsule", "Shape", "Sphere", "frame_from_axis",
     "shape_from_dict", "shape_from_packed",
 ]

@@ -11,7 +11,7 @@ from ..errors import InvalidValueError
 from ..robot.kinematics import Kinematics
 from ..robot.model import Robot
 from . import kernels as batch
-from . import overlap, reductions
+from . import overlap, packed, reductions
 from .exact.tier import MODES as EXACT_MODES
 from .exact.tier import ExactTier
 from .plan import CheckPlan, plan_checker
@@ -76,6 +76,8 @@ class Checker:
         self.kinematics: Kinematics = self.plan.kinematics
         self._data = robot.model.createData()
         self._own_query: Query | None = None
+        self._fast: Query | None = None  # the single-call path (built on first use: _fast_query)
+        self._n_pairs = len(self.pairs)
         self.exact_tier: ExactTier | None = ExactTier(robot, self.pairs, mode=exact) if exact else None
 
     # -- properties ------------------------------------------------------------------------------
@@ -117,17 +119,28 @@ class Checker:
         when the hulls overlap; ``"meshes"``: coal's, ≥ 0, where 0 means touching or intersecting);
         the others keep the shapes' value, a lower bound of the exact one.
         """
-        if self.exact_tier is None and type(q) is np.ndarray and q.dtype is _F64 and q.flags.c_contiguous:
-            # one configuration or a small batch: validated inside the packed kernel (check/query.py)
-            fast_query = self._query()
-            if fast_query is not None:
-                fast = fast_query.checker_distances(q, *((0.0, False) if cutoff is None
-                                                         else (_check_cutoff(cutoff), True)))
-                if fast is not None:
-                    return fast
-        Q, single = self.robot.check_configurations(q)
+        if cutoff is None and type(q) is np.ndarray and q.ndim == 1:  # one configuration: the hot path
+            fast = self._fast or self._fast_query()
+            if fast is not None:
+                out = np.empty(self._n_pairs)
+                try:  # (the kernel takes float64 C-contiguous arrays only and validates q itself)
+                    if not fast.distances_into(q, fast.blob, out):
+                        return out
+                except TypeError:
+                    pass
+        return self._distances(q, cutoff)
+
+    def _distances(self, q: np.ndarray, cutoff: float | None) -> np.ndarray:
         use_cutoff = cutoff is not None
         c = _check_cutoff(cutoff) if use_cutoff else 0.0
+        if self.exact_tier is None and type(q) is np.ndarray and q.dtype is _F64 and q.flags.c_contiguous:
+            # one configuration or a small batch: validated inside the packed kernel (check/packed.py)
+            Q1 = q.reshape(1, -1) if q.ndim == 1 else q
+            if Q1.ndim == 2 and Q1.shape[0] <= SERIAL_MAX:
+                fast = self._query().batch_distances(Q1, c, use_cutoff)
+                if fast is not None:
+                    return fast[0] if q.ndim == 1 else fast
+        Q, single = self.robot.check_configurations(q)
         Q = np.ascontiguousarray(Q)
         out = np.empty((Q.shape[0], self.n_pairs))
         plan = self.plan
@@ -158,12 +171,24 @@ class Checker:
         With the exact tier (``exact=``), a configuration the shapes call free is free; the others
         are decided on the exact geometry for their overlapping pairs only (stopping at the first).
         """
+        if type(q) is np.ndarray and q.ndim == 1:  # one configuration: the hot path
+            fast = self._fast or self._fast_query()
+            if fast is not None:
+                try:  # (the kernel takes float64 C-contiguous arrays only and validates q itself)
+                    code = fast.collide(q, fast.blob)
+                except TypeError:
+                    code = packed.BAD_SHAPE
+                if code <= packed.HIT:
+                    return code == packed.HIT
+        return self._in_collision(q)
+
+    def _in_collision(self, q: np.ndarray) -> bool | np.ndarray:
         if self.exact_tier is None and type(q) is np.ndarray and q.dtype is _F64 and q.flags.c_contiguous:
-            fast_query = self._query()
-            if fast_query is not None:
-                hit = fast_query.checker_in_collision(q)  # validated inside the packed kernel
+            Q1 = q.reshape(1, -1) if q.ndim == 1 else q
+            if Q1.ndim == 2 and Q1.shape[0] <= SERIAL_MAX:
+                hit = self._query().batch_in_collision(Q1)  # validated inside the packed kernel
                 if hit is not None:
-                    return hit
+                    return bool(hit[0]) if q.ndim == 1 else hit
         Q, single = self.robot.check_configurations(q)
         Q = np.ascontiguousarray(Q)
         if self.exact_tier is None:
@@ -242,6 +267,14 @@ class Checker:
         if found is None:
             found = self._own_query = Query(self)
         return found
+
+    def _fast_query(self) -> Query | None:
+        """The checker's own Query for the single-call hot paths (``self._fast``); None with an exact
+        tier (its calls take the general path)."""
+        if self.exact_tier is not None:
+            return None
+        self._fast = self._query()
+        return self._fast
 
     def min_distance(self, q: np.ndarray) -> float | np.ndarray:
         """Smallest signed distance over the active pairs: float, or (N,) for q (N, nq).

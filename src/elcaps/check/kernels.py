@@ -64,13 +64,7 @@ from .layout import (
     STATIC_LEN2_A,
     STATIC_LEN2_B,
     STATIC_R_OUTER,
-    Compiled,
-    FirstPoses,
-    KinArrays,
-    Rows,
     Scratch,
-    ShapePairs,
-    Shapes,
 )
 
 CHUNK = 64  # configurations per parallel work item (at most; see chunk_size)
@@ -389,7 +383,7 @@ def config_in_collision(q, i, kin, shapes, sp, n_round, first, scratch):
         if rdist[k] < 0.0:
             return True
     g1 = min(n_round + FIRST_GENERAL, sp_a.shape[0])
-    if _general_overlap(n_round, g1, oMi, shapes, sp, seg, world, done):
+    if g1 > n_round and _general_overlap(n_round, g1, oMi, shapes, sp, seg, world, done):
         return True
     joint_placements_one(q, i, kin.parent, kin.code, kin.idx_q, kin.placement, kin.axis, oMi, first.joint,
                          bool(False))  # noqa: UP018
@@ -401,7 +395,7 @@ def config_in_collision(q, i, kin, shapes, sp, n_round, first, scratch):
         for k in range(k0, k1):
             if rdist[k] < 0.0:
                 return True
-    return _general_overlap(g1, sp_a.shape[0], oMi, shapes, sp, seg, world, done)
+    return g1 < sp_a.shape[0] and _general_overlap(g1, sp_a.shape[0], oMi, shapes, sp, seg, world, done)
 
 
 def first_poses(kin_parent: np.ndarray, shape_joint: np.ndarray, sp_a: np.ndarray, sp_b: np.ndarray,
@@ -553,192 +547,3 @@ def witnesses(q, kin, shapes, sp, n_pairs, dist, best_a, best_b, wa, wb, normal)
             wa[p] = ta
             wb[p] = tb
             normal[p] = tn
-
-
-# -- packed form: few flat arrays per call ---------------------------------------------------------
-#
-# Numba types a nested tuple of arrays in Python on every call (about 6 µs for the checker's data),
-# while a flat array costs tens of nanoseconds. :mod:`elcaps.check.query` therefore packs the
-# checker's data once into ``fdata`` (float64), ``idata`` (int64) and ``bdata`` (uint8); the
-# segments below are located by a header at the start of ``idata``: ``idata[2 * k]`` is the start
-# of segment ``k`` in its array and ``idata[2 * k + 1]`` its length. The kernels rebuild the usual
-# tuples from views (no copy) and call the same per-configuration code as the tuple form, so the
-# results are bit-identical. ``work`` (float64) holds the per-call scratch arrays (see
-# :func:`work_size`), initialised once by :func:`init_work` and reused.
-
-# int64 segments
-I_PARENT, I_CODE, I_IDX_Q, I_SHAPE_JOINT, I_SHAPE_KIND = 0, 1, 2, 3, 4
-I_SP_A, I_SP_B, I_SP_PAIR = 5, 6, 7  # distance order
-I_CSP_A, I_CSP_B, I_CSP_PAIR = 8, 9, 10  # in_collision order
-I_ROW_A, I_ROW_B0, I_ROW_LEN, I_ROW_OFF, I_ROW_INDEX = 11, 12, 13, 14, 15  # stored int64, read as uint64
-I_UNIT = 16  # unit-norm coordinate groups: (start, length) pairs
-I_META = 17  # META_* scalars
-# float64 segments
-F_PLACEMENT, F_AXIS, F_SHAPE_LOCAL, F_SEG_LOCAL, F_STATIC, F_CSTATIC = 18, 19, 20, 21, 22, 23
-# uint8 segments (read as bool)
-B_NEED_WORLD, B_FIRST_JOINT, B_FIRST_SHAPE = 24, 25, 26
-N_SEGMENTS = 27
-# META_* scalars
-META_NQ, META_N_ROUND, META_DIRECT, META_PAPER, META_N_PAIRS, META_N_BUFFER, META_N_GATHER = 0, 1, 2, 3, 4, 5, 6
-# return codes of the packed kernels (non-zero: the caller re-checks q with the full validation)
-OK, BAD_SHAPE, NOT_FINITE, NOT_UNIT = 0, 1, 2, 3
-UNIT_EXACT = 2e-12  # |norm² - 1| at most this counts as unit (elcaps.robot.model._EXACT)
-
-
-@nb.njit(cache=True, inline="always")  # (views only: lets numba drop their refcounts)
-def _iseg(idata, k):
-    s = idata[2 * k]
-    return idata[s:s + idata[2 * k + 1]]
-
-
-@nb.njit(cache=True, inline="always")  # (views only: lets numba drop their refcounts)
-def _fseg(idata, fdata, k, ncol):
-    s = idata[2 * k]
-    n = idata[2 * k + 1]
-    return fdata[s:s + n].reshape((n // ncol, ncol))
-
-
-@nb.njit(cache=True, inline="always")  # (views only: lets numba drop their refcounts)
-def _bseg(idata, bdata, k):
-    s = idata[2 * k]
-    return bdata[s:s + idata[2 * k + 1]].view(np.bool_)
-
-
-@nb.njit(cache=True, inline="always")  # (views only: lets numba drop their refcounts)
-def _useg(idata, k):
-    return _iseg(idata, k).view(np.uint64)
-
-
-@nb.njit(cache=True, inline="always")  # (views only: lets numba drop their refcounts)
-def _unpack(fdata, idata, bdata):
-    """The :class:`~elcaps.check.layout.Compiled` data as views of the packed arrays."""
-    kin = KinArrays(_iseg(idata, I_PARENT), _iseg(idata, I_CODE), _iseg(idata, I_IDX_Q),
-                    _fseg(idata, fdata, F_PLACEMENT, 12), _fseg(idata, fdata, F_AXIS, 3))
-    shapes = Shapes(_iseg(idata, I_SHAPE_JOINT), _iseg(idata, I_SHAPE_KIND),
-                    _fseg(idata, fdata, F_SHAPE_LOCAL, PACKED_SIZE), _fseg(idata, fdata, F_SEG_LOCAL, SEG_SIZE),
-                    _bseg(idata, bdata, B_NEED_WORLD))
-    k = idata[2 * I_SP_A + 1]
-    sp = ShapePairs(_iseg(idata, I_SP_A), _iseg(idata, I_SP_B), _iseg(idata, I_SP_PAIR),
-                    _fseg(idata, fdata, F_STATIC, max(k, 1)))
-    csp = ShapePairs(_iseg(idata, I_CSP_A), _iseg(idata, I_CSP_B), _iseg(idata, I_CSP_PAIR),
-                     _fseg(idata, fdata, F_CSTATIC, max(k, 1)))
-    rows = Rows(_useg(idata, I_ROW_A), _useg(idata, I_ROW_B0), _useg(idata, I_ROW_LEN), _useg(idata, I_ROW_OFF),
-                _useg(idata, I_ROW_INDEX))
-    first = FirstPoses(_bseg(idata, bdata, B_FIRST_JOINT), _bseg(idata, bdata, B_FIRST_SHAPE))
-    return Compiled(kin, shapes, sp, csp, rows, first)
-
-
-def work_size(n_joints: int, n_shapes: int, n_gather: int, n_buffer: int) -> int:
-    """Length of the ``work`` array of the packed kernels (the arrays of :func:`_scratch`)."""
-    return (max(n_joints, 1) * 12 + n_shapes * PACKED_SIZE + SEG_SIZE * (n_shapes + ROW_PAD)
-            + GATHER_SIZE * max(n_gather, n_shapes, 3) + n_buffer + n_shapes)
-
-
-@nb.njit(cache=True, inline="always")  # (views only: lets numba drop their refcounts)
-def _work_views(work, n_joints, n_shapes, n_gather, n_buffer):
-    """The :class:`~elcaps.check.layout.Scratch` as views of ``work`` (the layout of :func:`_scratch`)."""
-    o = 0
-    oMi = work[o:o + max(n_joints, 1) * 12].reshape((max(n_joints, 1), 12))
-    o += max(n_joints, 1) * 12
-    world = work[o:o + n_shapes * PACKED_SIZE].reshape((n_shapes, PACKED_SIZE))
-    o += n_shapes * PACKED_SIZE
-    seg = work[o:o + SEG_SIZE * (n_shapes + ROW_PAD)].reshape((SEG_SIZE, n_shapes + ROW_PAD))
-    o += SEG_SIZE * (n_shapes + ROW_PAD)
-    ng = max(n_gather, n_shapes, 3)
-    gather = work[o:o + GATHER_SIZE * ng].reshape((GATHER_SIZE, ng))
-    o += GATHER_SIZE * ng
-    buf = work[o:o + n_buffer]
-    o += n_buffer
-    done = work[o:o + n_shapes]
-    return Scratch(oMi, world, seg, gather, buf, done)
-
-
-@nb.njit(cache=True, inline="always")  # (views only: lets numba drop their refcounts)
-def _views(fdata, idata, bdata, work):
-    meta = _iseg(idata, I_META)
-    n_shapes = idata[2 * I_SHAPE_JOINT + 1]
-    scratch = _work_views(work, idata[2 * I_PARENT + 1], n_shapes, meta[META_N_GATHER], meta[META_N_BUFFER])
-    return _unpack(fdata, idata, bdata), scratch, meta
-
-
-@nb.njit(cache=True)
-def init_work(fdata, idata, bdata, work):
-    """Zero ``work`` and set the rows of the world segments that do not move (``seg[SEG_MOVING:]``).
-
-    Locates ``seg`` by the layout of :func:`_work_views` without building the other views (a few
-    array views compile in a fraction of the time of all of them)."""
-    work[:] = 0.0
-    n_shapes = idata[2 * I_SHAPE_JOINT + 1]
-    seg_local = _fseg(idata, fdata, F_SEG_LOCAL, SEG_SIZE)
-    o = max(idata[2 * I_PARENT + 1], 1) * 12 + n_shapes * PACKED_SIZE
-    width = n_shapes + ROW_PAD
-    for s in range(n_shapes):
-        for k in range(SEG_MOVING, SEG_SIZE):
-            work[o + k * width + s] = seg_local[s, k]
-
-
-@nb.njit(cache=True)
-def check_rows(q, idata):
-    """:data:`OK` if every row of ``q (N, nq)`` has nq finite values whose unit-norm groups have norm²
-    within :data:`UNIT_EXACT` of 1, else the first failing code (the caller then runs the full check,
-    which normalises or raises)."""
-    meta = _iseg(idata, I_META)
-    if q.shape[1] != meta[META_NQ]:
-        return BAD_SHAPE
-    unit = _iseg(idata, I_UNIT)
-    for i in range(q.shape[0]):
-        total = 0.0
-        for k in range(q.shape[1]):
-            total += q[i, k]
-        if not np.isfinite(total):
-            return NOT_FINITE
-        for g in range(unit.shape[0] // 2):
-            n2 = 0.0
-            for k in range(unit[2 * g], unit[2 * g] + unit[2 * g + 1]):
-                n2 += q[i, k] * q[i, k]
-            if not abs(n2 - 1.0) <= UNIT_EXACT:
-                return NOT_UNIT
-    return OK
-
-
-@nb.njit(cache=True)
-def packed_distances(q, fdata, idata, bdata, work, cutoff, use_cutoff, validate, out):
-    """``out (N, P)`` = the checker's distances of ``q (N, nq)`` on the calling thread, after
-    :func:`check_rows` if ``validate`` (its code is returned; ``out`` is written only when it is
-    :data:`OK`). Without ``validate``, ``q`` must have been validated by the caller."""
-    code = check_rows(q, idata) if validate else OK
-    if code != OK:
-        return code
-    data, scratch, meta = _views(fdata, idata, bdata, work)
-    direct = meta[META_DIRECT] != 0
-    for k in range(q.shape[0]):
-        config_distances(q, k, data.kin, data.shapes, data.shape_pairs, data.rows, direct, cutoff, use_cutoff,
-                         scratch, out)
-    return OK
-
-
-@nb.njit(cache=True)
-def packed_in_collision(q, fdata, idata, bdata, work, validate, out):
-    """``out (N,)`` = the checker's ``in_collision`` of ``q (N, nq)`` on the calling thread, after
-    :func:`check_rows` if ``validate`` (its code is returned). ``method="exact"`` only (the paper's
-    tests: :func:`packed_in_collision_paper`)."""
-    code = check_rows(q, idata) if validate else OK
-    if code != OK:
-        return code
-    data, scratch, meta = _views(fdata, idata, bdata, work)
-    for k in range(q.shape[0]):
-        out[k] = config_in_collision(q, k, data.kin, data.shapes, data.collision_pairs, meta[META_N_ROUND], data.first,
-                                     scratch)
-    return OK
-
-
-@nb.njit(cache=True)
-def packed_in_collision_paper(q, fdata, idata, bdata, work, validate, out):
-    """:func:`packed_in_collision` for ``method="paper"``."""
-    code = check_rows(q, idata) if validate else OK
-    if code != OK:
-        return code
-    data, scratch, _ = _views(fdata, idata, bdata, work)
-    for k in range(q.shape[0]):
-        out[k] = config_in_collision_paper(q, k, data.kin, data.shapes, data.collision_pairs, scratch)
-    return OK

@@ -3,7 +3,7 @@
 ``min_distance``, the closest pair and the colliding-pair counts of ``N`` configurations need one
 or two numbers per configuration, not the ``(N, P)`` distance matrix. :func:`reduce_batch` runs the
 checker's per-configuration distance kernel (:func:`elcaps.check.kernels.config_distances`, on the
-packed data of :mod:`elcaps.check.query`) into a ``(1, P)`` row per chunk of configurations and
+packed data of :mod:`elcaps.check.packed`) into a ``(1, P)`` row per chunk of configurations and
 keeps, per configuration, the smallest distance, the first pair that attains it and the number of
 pairs with a negative distance. Memory beyond the input is the three ``(N,)`` outputs (20 bytes a
 configuration) plus a few kilobytes per chunk. Each configuration is computed by one thread with the
@@ -19,20 +19,23 @@ import numba as nb
 import numpy as np
 
 from . import kernels as K
+from . import packed as P
 
 if TYPE_CHECKING:
     from .checker import Checker
 
 
 @nb.njit(cache=True)
-def _reduce_chunk(q, k0, k1, fdata, idata, bdata, n_work, value, index, count):
-    """:func:`reduce_batch` for configurations ``k0 <= k < k1``, with scratch of its own."""
-    meta = K._iseg(idata, K.I_META)
-    n_pairs = meta[K.META_N_PAIRS]
-    direct = meta[K.META_DIRECT] != 0
-    work = np.empty(n_work)
-    K.init_work(fdata, idata, bdata, work)
-    data, scratch, _ = K._views(fdata, idata, bdata, work)
+def _reduce_chunk(q, k0, k1, blob, value, index, count):
+    """:func:`reduce_batch` for configurations ``k0 <= k < k1``, with scratch of its own (a copy of
+    the packed ``blob``)."""
+    local = blob.copy()
+    P.init_work(local)
+    hdr, meta = P._header(local)
+    n_pairs = meta[P.META_N_PAIRS]
+    direct = meta[P.META_DIRECT] != 0
+    data = P._compiled(local, hdr, meta)
+    scratch = P._scratch(local, hdr, meta)
     qrow = np.empty((1, q.shape[1]))
     row = np.empty((1, n_pairs))
     for k in range(k0, k1):
@@ -56,14 +59,14 @@ def _reduce_chunk(q, k0, k1, fdata, idata, bdata, n_work, value, index, count):
 
 
 @nb.njit(cache=True, parallel=True)
-def reduce_batch(q, fdata, idata, bdata, n_work, chunk, value, index, count):
+def reduce_batch(q, blob, chunk, value, index, count):
     """Per configuration of ``q (N, nq)`` (validated): ``value (N,)`` the smallest link-pair distance
     (``inf`` without pairs), ``index (N,)`` the first pair attaining it (-1 without pairs) and
     ``count (N,)`` int32 the number of pairs with distance < 0. Parallel over chunks of ``chunk``
     (each chunk: :func:`_reduce_chunk`, its own scratch)."""
     n = q.shape[0]
     for c in nb.prange((n + chunk - 1) // chunk):
-        _reduce_chunk(q, c * chunk, min(n, (c + 1) * chunk), fdata, idata, bdata, n_work, value, index, count)
+        _reduce_chunk(q, c * chunk, min(n, (c + 1) * chunk), blob, value, index, count)
 
 
 def reduce(checker: Checker, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -72,17 +75,14 @@ def reduce(checker: Checker, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.
 
     The closest pair is an index into ``checker.pairs`` (-1 without pairs).
     """
-    query = checker._query()
-    if query is None:
-        raise RuntimeError("reduce: the checker is not built yet")
+    blob = checker._query().blob
     n = Q.shape[0]
     value = np.empty(n)
     index = np.empty(n, dtype=np.int64)
     count = np.empty(n, dtype=np.int32)
     if n:
         with nb.parallel_chunksize(1):
-            reduce_batch(Q, query._fdata, query._idata, query._bdata, len(query._work),
-                         K.chunk_size(n, nb.get_num_threads()), value, index, count)
+            reduce_batch(Q, blob, K.chunk_size(n, nb.get_num_threads()), value, index, count)
     return value, index, count
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numba
 import numpy as np
 import pinocchio as pin
@@ -19,6 +21,8 @@ from .query import Query
 
 SERIAL_MAX = batch.CHUNK  # batches up to this size run on the calling thread
 _F64 = np.dtype(np.float64)
+_NDARRAY, _EMPTY = np.ndarray, np.empty
+_HIT, _BAD = packed.HIT, packed.BAD_SHAPE
 
 
 class Checker:
@@ -76,7 +80,10 @@ class Checker:
         self.kinematics: Kinematics = self.plan.kinematics
         self._data = robot.model.createData()
         self._own_query: Query | None = None
-        self._fast: Query | None = None  # the single-call path (built on first use: _fast_query)
+        # the single-call hot path: the Query's compiled kernels and blob, bound on first use
+        self._collide: Callable[..., int] = self._bind_single
+        self._distances_into: Callable[..., int] = self._bind_single
+        self._blob = _EMPTY(0)
         self._n_pairs = len(self.pairs)
         self.exact_tier: ExactTier | None = ExactTier(robot, self.pairs, mode=exact) if exact else None
 
@@ -119,15 +126,13 @@ class Checker:
         when the hulls overlap; ``"meshes"``: coal's, ≥ 0, where 0 means touching or intersecting);
         the others keep the shapes' value, a lower bound of the exact one.
         """
-        if cutoff is None and type(q) is np.ndarray and q.ndim == 1:  # one configuration: the hot path
-            fast = self._fast or self._fast_query()
-            if fast is not None:
-                out = np.empty(self._n_pairs)
-                try:  # (the kernel takes float64 C-contiguous arrays only and validates q itself)
-                    if not fast.distances_into(q, fast.blob, out):
-                        return out
-                except TypeError:
-                    pass
+        if cutoff is None and type(q) is _NDARRAY and q.ndim == 1:  # one configuration: the hot path
+            out = _EMPTY(self._n_pairs)
+            try:  # (the kernel takes float64 C-contiguous arrays only and validates q itself)
+                if not self._distances_into(q, self._blob, out):
+                    return out
+            except TypeError:
+                pass
         return self._distances(q, cutoff)
 
     def _distances(self, q: np.ndarray, cutoff: float | None) -> np.ndarray:
@@ -171,15 +176,13 @@ class Checker:
         With the exact tier (``exact=``), a configuration the shapes call free is free; the others
         are decided on the exact geometry for their overlapping pairs only (stopping at the first).
         """
-        if type(q) is np.ndarray and q.ndim == 1:  # one configuration: the hot path
-            fast = self._fast or self._fast_query()
-            if fast is not None:
-                try:  # (the kernel takes float64 C-contiguous arrays only and validates q itself)
-                    code = fast.collide(q, fast.blob)
-                except TypeError:
-                    code = packed.BAD_SHAPE
-                if code <= packed.HIT:
-                    return code == packed.HIT
+        if type(q) is _NDARRAY and q.ndim == 1:  # one configuration: the hot path
+            try:  # (the kernel takes float64 C-contiguous arrays only and validates q itself)
+                code = self._collide(q, self._blob)
+            except TypeError:
+                code = _BAD
+            if code <= _HIT:
+                return code == _HIT
         return self._in_collision(q)
 
     def _in_collision(self, q: np.ndarray) -> bool | np.ndarray:
@@ -268,13 +271,15 @@ class Checker:
             found = self._own_query = Query(self)
         return found
 
-    def _fast_query(self) -> Query | None:
-        """The checker's own Query for the single-call hot paths (``self._fast``); None with an exact
-        tier (its calls take the general path)."""
+    def _bind_single(self, q: np.ndarray, blob: np.ndarray, out: np.ndarray | None = None) -> int:
+        """The single-call kernels before their first use: binds the checker's own Query's kernels and
+        blob to ``_collide``, ``_distances_into`` and ``_blob``, then runs the call. With an exact
+        tier they stay unbound (``TypeError``: the general path)."""
         if self.exact_tier is not None:
-            return None
-        self._fast = self._query()
-        return self._fast
+            raise TypeError("single calls with an exact tier take the general path")
+        query = self._query()
+        self._collide, self._distances_into, self._blob = query.collide, query.distances_into, query.blob
+        return self._collide(q, self._blob) if out is None else self._distances_into(q, self._blob, out)
 
     def min_distance(self, q: np.ndarray) -> float | np.ndarray:
         """Smallest signed distance over the active pairs: float, or (N,) for q (N, nq).

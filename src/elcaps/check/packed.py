@@ -20,7 +20,7 @@ full validation, which normalises or raises.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numba as nb
 import numpy as np
@@ -211,7 +211,7 @@ def pack(checker: Checker) -> np.ndarray:
     offset = header.nbytes
     for k in range(N_SEGMENTS):
         value, dtype = segments[k]
-        flat = np.ascontiguousarray(np.asarray(value).astype(dtype).reshape(-1))
+        flat: np.ndarray = np.ascontiguousarray(np.asarray(value).astype(dtype).reshape(-1))
         raw = flat.view(np.uint8)
         raw = np.concatenate([raw, np.zeros(-len(raw) % 8, dtype=np.uint8)])  # 8-byte aligned segments
         header[2 * k], header[2 * k + 1] = offset, len(flat)
@@ -360,13 +360,13 @@ _SIG_COLLIDE = nb.int64(nb.float64[::1], nb.float64[::1])
 _SIG_DISTANCES = nb.int64(nb.float64[::1], nb.float64[::1], nb.float64[::1])
 
 
-def single_kernels(paper: bool) -> tuple:
+def single_kernels(paper: bool) -> tuple[Any, Any]:
     """``(in_collision, distances)`` single-call kernels, compiled (or loaded from the cache) for
     their one signature, float64 C-contiguous arrays, and then closed to other types: a call with
     anything else (a list, another dtype or layout, a 2-D array) raises ``TypeError`` at dispatch,
     before any work, which the callers turn into the full validation. That keeps every type check
     out of the Python side of the hot path."""
-    kernels = (single_in_collision_paper if paper else single_in_collision, single_distances)
+    kernels: tuple[Any, Any] = (single_in_collision_paper if paper else single_in_collision, single_distances)
     for kernel, sig in zip(kernels, (_SIG_COLLIDE, _SIG_DISTANCES), strict=True):
         if kernel not in _CLOSED:
             kernel.compile(sig)

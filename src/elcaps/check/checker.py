@@ -80,6 +80,7 @@ class Checker:
         self.kinematics: Kinematics = self.plan.kinematics
         self._data = robot.model.createData()
         self._own_query: Query | None = None
+        self._packed_blob: np.ndarray | None = None
         # the single-call hot path: the Query's compiled kernels and blob, bound on first use
         self._collide: Callable[..., int] = self._bind_single
         self._distances_into: Callable[..., int] = self._bind_single
@@ -142,8 +143,8 @@ class Checker:
             # one configuration or a small batch: validated inside the packed kernel (check/packed.py)
             Q1 = q.reshape(1, -1) if q.ndim == 1 else q
             if Q1.ndim == 2 and Q1.shape[0] <= SERIAL_MAX:
-                fast = self._query().batch_distances(Q1, c, use_cutoff)
-                if fast is not None:
+                fast = np.empty((Q1.shape[0], self._n_pairs))
+                if not packed.packed_distances(Q1, self._packed(), c, use_cutoff, True, fast):
                     return fast[0] if q.ndim == 1 else fast
         Q, single = self.robot.check_configurations(q)
         Q = np.ascontiguousarray(Q)
@@ -189,8 +190,9 @@ class Checker:
         if self.exact_tier is None and type(q) is np.ndarray and q.dtype is _F64 and q.flags.c_contiguous:
             Q1 = q.reshape(1, -1) if q.ndim == 1 else q
             if Q1.ndim == 2 and Q1.shape[0] <= SERIAL_MAX:
-                hit = self._query().batch_in_collision(Q1)  # validated inside the packed kernel
-                if hit is not None:
+                hit = np.empty(Q1.shape[0], dtype=np.bool_)
+                many = packed.packed_in_collision_paper if self.method == "paper" else packed.packed_in_collision
+                if not many(Q1, self._packed(), True, hit):  # validated inside the packed kernel
                     return bool(hit[0]) if q.ndim == 1 else hit
         Q, single = self.robot.check_configurations(q)
         Q = np.ascontiguousarray(Q)
@@ -265,10 +267,18 @@ class Checker:
         return Query(self)
 
     def _query(self) -> Query:
-        """The checker's own Query (packed data and scratch), built on first use."""
+        """The checker's own Query (single calls; it shares :meth:`_packed`), built on first use."""
         found = self._own_query
         if found is None:
-            found = self._own_query = Query(self)
+            found = self._own_query = Query(self, self._packed())
+        return found
+
+    def _packed(self) -> np.ndarray:
+        """The checker's packed plan and scratch (:func:`elcaps.check.packed.pack`), built on first use:
+        small batches and the streamed reductions run on it, on the calling thread."""
+        found = self._packed_blob
+        if found is None:
+            found = self._packed_blob = packed.pack(self)
         return found
 
     def _bind_single(self, q: np.ndarray, blob: np.ndarray, out: np.ndarray | None = None) -> int:

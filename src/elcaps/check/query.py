@@ -29,7 +29,6 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..errors import InvalidValueError
-from . import kernels as K
 from . import packed
 
 if TYPE_CHECKING:
@@ -43,11 +42,13 @@ class Query:
     ----------
     checker : Checker
         The checker whose pairs, shapes and method the query answers for.
+    blob : optional, the checker's packed plan (:func:`elcaps.check.packed.pack`) to share; by
+        default the query packs its own.
     """
 
-    def __init__(self, checker: Checker) -> None:
+    def __init__(self, checker: Checker, blob: np.ndarray | None = None) -> None:
         self.checker = checker
-        self.blob = packed.pack(checker)
+        self.blob = packed.pack(checker) if blob is None else blob
         """The packed plan and scratch (float64, :mod:`elcaps.check.packed`)."""
         self._dist = np.empty(checker.n_pairs)
         self._nq = checker.robot.nq
@@ -98,21 +99,3 @@ class Query:
             raise InvalidValueError("q shape", tuple(np.shape(q)), f"one configuration ({self._nq},)")
         return np.ascontiguousarray(Q)
 
-    # -- the checker's small batches (fresh outputs) -----------------------------------------------
-    def batch_distances(self, Q: np.ndarray, cutoff: float, use_cutoff: bool) -> np.ndarray | None:
-        """``checker.distances(Q)`` for a float64 C-contiguous ``Q (N, nq)``, N ≤ ``kernels.CHUNK``,
-        on the calling thread, as a fresh array; None when ``Q`` needs the full validation."""
-        out = np.empty((Q.shape[0], self.checker.n_pairs))
-        if packed.packed_distances(Q, self.blob, cutoff, use_cutoff, True, out):
-            return None
-        return out
-
-    def batch_in_collision(self, Q: np.ndarray) -> np.ndarray | None:
-        """``checker.in_collision(Q)`` likewise; None when ``Q`` needs the full validation."""
-        out = np.empty(Q.shape[0], dtype=np.bool_)
-        if self._many(Q, self.blob, True, out):
-            return None
-        return out
-
-
-SMALL_BATCH = K.CHUNK  # batches up to this size run on the calling thread, in the packed kernels

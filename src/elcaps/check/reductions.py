@@ -75,7 +75,7 @@ def reduce(checker: Checker, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.
 
     The closest pair is an index into ``checker.pairs`` (-1 without pairs).
     """
-    blob = checker._query().blob
+    blob = checker._packed()
     n = Q.shape[0]
     value = np.empty(n)
     index = np.empty(n, dtype=np.int64)

@@ -28,9 +28,7 @@ KERNEL_FILES = {
 }
 
 #: Modules over MAX_LINES that still wait for their split (each a measured line count; see the CHANGELOG).
-PENDING_SPLIT = {
-    "elcaps/check/checker.py": "Checker front + distance_jacobian / motion delegation (grew past 400 in 8ff9233)",
-}
+PENDING_SPLIT: dict[str, str] = {}
 
 LOWER = ("elcaps.robot", "elcaps.geometry")
 UPPER = ("elcaps.check", "elcaps.fitting", "elcaps.validation", "elcaps.tools", "elcaps.paper")

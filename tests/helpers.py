@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import coal
 import numpy as np
+import pinocchio as pin
 from scipy.spatial.transform import Rotation
 
+from elcaps.check.exact import ExactTier, coal_hulls
 from elcaps.geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Shape, Sphere
 
 KINDS = ("sphere", "capsule", "ellipsoid", "elliptical_capsule")
@@ -174,3 +176,45 @@ def coal_convex(points: np.ndarray):
     v = coal.StdVec_Vec3s()
     v.extend([np.asarray(p, dtype=np.float64) for p in points])
     return coal.Convex.convexHull(v, False, "")
+
+
+# -- the exact tier's hull reference ---------------------------------------------------------------
+TIGHT_GJK = 1e-9  # coal's relative GJK tolerance in the reference (default 1e-6)
+DEFAULT_GJK_SLACK = 1e-5  # m: largest gap allowed where coal's default tolerance says "collide"
+
+
+def coal_hull_reference(tier: ExactTier, Q: np.ndarray, distances: bool = False):
+    """coal on the tier's hulls built as coal.Convex: (N, P) verdicts with a tight GJK tolerance,
+    (N, P) GJK distances, and (N, P) verdicts with coal's default collision request."""
+    robot, hulls = tier.robot, tier.hulls
+    convex = coal_hulls(hulls)
+    data = robot.model.createData()
+    # coal's default GJK (relative gap 1e-6) and a tight one (absolute gap 1e-12 m): both report upper
+    # bounds when they find a separation, each is sometimes the looser one, the smaller is kept
+    creq, dreq, tight = coal.CollisionRequest(), coal.DistanceRequest(), coal.DistanceRequest()
+    ctight = coal.CollisionRequest()
+    ctight.gjk_tolerance = TIGHT_GJK
+    ctight.gjk_max_iterations = 1000
+    tight.gjk_convergence_criterion = coal.GJKConvergenceCriterion.DualityGap
+    tight.gjk_convergence_criterion_type = coal.GJKConvergenceCriterionType.Absolute
+    tight.gjk_tolerance = 1e-12
+    tight.gjk_max_iterations = 1000
+    pos = {int(g): i for i, g in enumerate(hulls.geometry_ids)}
+    hit = np.zeros((len(Q), tier.n_pairs), dtype=bool)
+    hit_default = np.zeros_like(hit)
+    dist = np.full((len(Q), tier.n_pairs), np.inf)
+    for i, q in enumerate(Q):
+        pin.forwardKinematics(robot.model, data, q)
+        poses = [coal.Transform3s(data.oMi[int(j)].rotation, data.oMi[int(j)].translation) for j in hulls.joint]
+        for p in range(tier.n_pairs):
+            for ga, gb in tier.geometry_pairs[tier.pair_offsets[p]:tier.pair_offsets[p + 1]]:
+                a, b = pos[int(ga)], pos[int(gb)]
+                if coal.collide(convex[a], poses[a], convex[b], poses[b], ctight, coal.CollisionResult()):
+                    hit[i, p] = True
+                if coal.collide(convex[a], poses[a], convex[b], poses[b], creq, coal.CollisionResult()):
+                    hit_default[i, p] = True
+                if distances:
+                    d = coal.distance(convex[a], poses[a], convex[b], poses[b], dreq, coal.DistanceResult())
+                    e = coal.distance(convex[a], poses[a], convex[b], poses[b], tight, coal.DistanceResult())
+                    dist[i, p] = min(dist[i, p], min(d, e) if d > 0 and e > 0 else d)
+    return hit, dist, hit_default

@@ -178,7 +178,7 @@ def test_exception_lists_are_current():
 TESTS = Path(__file__).resolve().parent
 
 #: Test modules that still import another test module (move the shared helper to tests/helpers.py).
-PENDING_TEST_IMPORTS = {("test_checker_exact", "test_exact_tier")}
+PENDING_TEST_IMPORTS: set[tuple[str, str]] = set()
 
 
 def _test_module_imports() -> set[tuple[str, str]]:

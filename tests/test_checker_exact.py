@@ -11,7 +11,7 @@ import elcaps
 from elcaps.check.checker import Checker
 from elcaps.errors import ElcapsError
 from elcaps.robot.mesh_oracle import MeshOracle
-from test_exact_tier import coal_hull_reference
+from helpers import TIGHT_GJK, coal_hull_reference
 
 ROBOTS = {"panda": 300, "talos": 150}  # default-suite configuration counts
 
@@ -168,7 +168,6 @@ def coal_hull_verdicts(tier, Q: np.ndarray) -> np.ndarray:
     import pinocchio as pin
 
     from elcaps.check.exact import coal_hulls
-    from test_exact_tier import TIGHT_GJK
 
     robot, hulls = tier.robot, tier.hulls
     convex = coal_hulls(hulls)

@@ -3,15 +3,15 @@
 
 from __future__ import annotations
 
-import coal
 import numpy as np
 import pinocchio as pin
 import pytest
 
-from elcaps.check.exact import ExactTier, coal_hulls
+from elcaps.check.exact import ExactTier
 from elcaps.errors import ElcapsError
 from elcaps.robot.mesh_oracle import MeshOracle
 from elcaps.robot.structure import default_pairs
+from helpers import DEFAULT_GJK_SLACK, coal_hull_reference
 
 ROBOTS = {"panda": 500, "talos": 300}  # default-suite configuration counts
 
@@ -34,47 +34,6 @@ def tiers(load_cached):
 # seed 11, config 6, torso_2_link-base_link: apart by 1.79e-7 m, coal's tight distance and ours agree,
 # default collide says True). The reference is coal with a tight GJK tolerance; the pairs where coal's
 # default verdict differs are checked separately (certified apart by a separating plane, gap tiny).
-TIGHT_GJK = 1e-9  # coal's relative GJK tolerance in the reference (default 1e-6)
-DEFAULT_GJK_SLACK = 1e-5  # m: largest gap allowed where coal's default tolerance says "collide"
-
-
-def coal_hull_reference(tier: ExactTier, Q: np.ndarray, distances: bool = False):
-    """coal on the tier's hulls built as coal.Convex: (N, P) verdicts with a tight GJK tolerance,
-    (N, P) GJK distances, and (N, P) verdicts with coal's default collision request."""
-    robot, hulls = tier.robot, tier.hulls
-    convex = coal_hulls(hulls)
-    data = robot.model.createData()
-    # coal's default GJK (relative gap 1e-6) and a tight one (absolute gap 1e-12 m): both report upper
-    # bounds when they find a separation, each is sometimes the looser one, the smaller is kept
-    creq, dreq, tight = coal.CollisionRequest(), coal.DistanceRequest(), coal.DistanceRequest()
-    ctight = coal.CollisionRequest()
-    ctight.gjk_tolerance = TIGHT_GJK
-    ctight.gjk_max_iterations = 1000
-    tight.gjk_convergence_criterion = coal.GJKConvergenceCriterion.DualityGap
-    tight.gjk_convergence_criterion_type = coal.GJKConvergenceCriterionType.Absolute
-    tight.gjk_tolerance = 1e-12
-    tight.gjk_max_iterations = 1000
-    pos = {int(g): i for i, g in enumerate(hulls.geometry_ids)}
-    hit = np.zeros((len(Q), tier.n_pairs), dtype=bool)
-    hit_default = np.zeros_like(hit)
-    dist = np.full((len(Q), tier.n_pairs), np.inf)
-    for i, q in enumerate(Q):
-        pin.forwardKinematics(robot.model, data, q)
-        poses = [coal.Transform3s(data.oMi[int(j)].rotation, data.oMi[int(j)].translation) for j in hulls.joint]
-        for p in range(tier.n_pairs):
-            for ga, gb in tier.geometry_pairs[tier.pair_offsets[p]:tier.pair_offsets[p + 1]]:
-                a, b = pos[int(ga)], pos[int(gb)]
-                if coal.collide(convex[a], poses[a], convex[b], poses[b], ctight, coal.CollisionResult()):
-                    hit[i, p] = True
-                if coal.collide(convex[a], poses[a], convex[b], poses[b], creq, coal.CollisionResult()):
-                    hit_default[i, p] = True
-                if distances:
-                    d = coal.distance(convex[a], poses[a], convex[b], poses[b], dreq, coal.DistanceResult())
-                    e = coal.distance(convex[a], poses[a], convex[b], poses[b], tight, coal.DistanceResult())
-                    dist[i, p] = min(dist[i, p], min(d, e) if d > 0 and e > 0 else d)
-    return hit, dist, hit_default
-
-
 def separating_gap(tier: ExactTier, q: np.ndarray, p: int) -> float:
     """Independent certificate (numpy on the hull vertices): along the unit direction between the
     tier's witness points of pair ``p``, the smallest B support minus the largest A support. > 0

@@ -28,6 +28,7 @@ Modes
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
@@ -116,8 +117,10 @@ class ExactTier:
         self._geom_model = model
         self._geometry_owner = np.repeat(np.arange(self.n_pairs), np.diff(self.pair_offsets))  # (GP,) link pair
         self._geom_data = pin.GeometryData(model)
-        for request in self._geom_data.collisionRequests:  # coal's verdict must not depend on the call history
-            request.enable_cached_gjk_guess = False
+        with warnings.catch_warnings():  # coal 3 deprecates the flag, but only it turns the cache off
+            warnings.simplefilter("ignore", DeprecationWarning)
+            for request in self._geom_data.collisionRequests:  # the verdict must not depend on call history
+                request.enable_cached_gjk_guess = False
         self._data = self.robot.model.createData()
 
     @property

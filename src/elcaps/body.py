@@ -73,6 +73,12 @@ class BodyModel:
     urdf_identity: dict[str, Any] | None = None
 
     @property
+    def cover(self) -> str:
+        """What the shapes of each link contain: ``"hull"`` (the link's convex hull; files without a
+        ``fit.cover`` entry) or ``"mesh"`` (every triangle and primitive, :mod:`elcaps.fitting.cover`)."""
+        return str(self.fit.get("cover", "hull"))
+
+    @property
     def links(self) -> list[str]:
         """Links that carry at least one shape, in order of first appearance."""
         return list(dict.fromkeys(s.link for s in self.shapes))
@@ -208,6 +214,9 @@ class BodyModel:
                 raise ModelFormatError(source, f"pairs[{i}] {p!r} is listed twice")
             seen.add(frozenset(p))
             pairs.append((p[0], p[1]))
+        cover = doc.get("fit", {}).get("cover", "hull")
+        if cover not in ("hull", "mesh"):
+            raise ModelFormatError(source, f"fit.cover is {_preview(cover)}, expected 'hull' or 'mesh'")
         identity = _identity(doc["urdf_identity"], source) if "urdf_identity" in doc else None
         known = {"format", "robot", "urdf", "shapes", "pairs", "fit", "urdf_identity"}
         extra = {k: v for k, v in doc.items() if k not in known}

@@ -77,6 +77,9 @@ class Checker:
             raise InvalidValueError("method", method, "one of " + ", ".join(METHODS))
         if exact is not None and (not isinstance(exact, str) or exact not in EXACT_MODES):
             raise InvalidValueError("exact", exact, "None or one of " + ", ".join(EXACT_MODES))
+        if exact == "hulls" and body.cover != "hull":  # the hull filter needs shapes that contain the hulls
+            raise InvalidValueError("exact", exact, f"'meshes' or None for a model fitted with cover={body.cover!r} "
+                                    "(its shapes need not contain the convex hulls)")
         body.check_links(robot.links)
         self.robot = robot
         self.body = body

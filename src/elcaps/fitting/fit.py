@@ -23,6 +23,7 @@ from .clearance import (
     sweep_grids,
     swept_separators,
 )
+from .cover import Pieces, certify_pieces, check_cover, fit_mesh_cover, link_pieces
 from .multi import MAX_SHAPES, certify_union, fit_link_shapes
 from .refine import REFERENCE_WEIGHT, merge_raw, reduce_planes, sampled_planes
 from .refine import SAMPLES as REFINE_SAMPLES
@@ -126,14 +127,21 @@ def _keep_clear_configurations(robot: Any, keep_clear: object) -> dict[str, np.n
 
 def fit_link(robot: Any, link: str, mode: str = "auto", margin: float = 0.0,
              max_overshoot: float | None = DEFAULT_MAX_OVERSHOOT, max_shapes: int = MAX_SHAPES,
-             planes: np.ndarray | None = None) -> list[Shape]:
-    """The shapes of one link (see :func:`fit`); ``planes`` (P, 4) clearance half-spaces in the link frame."""
+             planes: np.ndarray | None = None, pieces: Pieces | None = None) -> list[Shape]:
+    """The shapes of one link (see :func:`fit`); ``planes`` (P, 4) clearance half-spaces in the link
+    frame. With ``pieces`` (:func:`.cover.link_pieces`) the shapes cover the mesh (every triangle in
+    one shape, ``cover="mesh"``) instead of the convex hull."""
     vertices = robot.vertices(link)
-    shapes = fit_link_shapes(vertices, _kinds_for(mode), max_overshoot, max_shapes, planes)
+    if pieces is not None:
+        shapes = fit_mesh_cover(pieces, _kinds_for(mode), max_shapes, planes)
+    else:
+        shapes = fit_link_shapes(vertices, _kinds_for(mode), max_overshoot, max_shapes, planes)
     # a vertex exactly on a surface must stay inside after the model file's round trip (each
     # construction re-orthonormalises the rotation, moving the surface by ~1e-17 m): grow by a
     # nanometre, then certify the shapes as they come back from their dict form
     shapes = [shape_from_dict(s.inflated(margin + ROUNDING_MARGIN).to_dict()) for s in shapes]
+    if pieces is not None:
+        return certify_pieces(shapes, pieces)
     return certify_union(shapes, np.asarray(vertices, dtype=np.float64))
 
 
@@ -141,7 +149,7 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
         max_overshoot: float | None = DEFAULT_MAX_OVERSHOOT, pairs: Sequence[Sequence[str]] | None = None,
         progress: bool = False, max_shapes: int = MAX_SHAPES,
         keep_clear: str | Sequence[np.ndarray] | None = "reference", refine: int = 0,
-        refine_samples: int = REFINE_SAMPLES, separate: bool = True) -> BodyModel:
+        refine_samples: int = REFINE_SAMPLES, separate: bool = True, cover: str = "hull") -> BodyModel:
     """Fit certified-enclosing, least-volume shapes to every link of ``robot`` with collision geometry.
 
     Parameters
@@ -173,17 +181,22 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
         separating half-spaces that hold in every configuration
         (:func:`elcaps.fitting.clearance.swept_planes`), default True: such a pair's shapes stay
         apart wherever its swept hulls are apart, instead of overlapping in every configuration.
+    cover : ``"hull"`` (default): the union of a link's shapes contains the link's convex hull (the
+        exact ``"hulls"`` tier relies on it). ``"mesh"``: it contains the collision geometry only —
+        every mesh triangle and every primitive inside one shape (:mod:`elcaps.fitting.cover`) —
+        so several shapes may follow a non-convex link; recorded as ``fit["cover"]``.
 
     Returns
     -------
     BodyModel
         Every vertex of every link lies inside at least one of its link's shapes (verified with
-        the shapes' exact inside tests); the shapes of a link cover the link's whole convex hull.
+        the shapes' exact inside tests); the shapes of a link cover the link's whole convex hull
+        (``cover="hull"``) or every triangle and primitive of its geometry (``cover="mesh"``).
 
     Raises
     ------
     InvalidValueError : bad ``shapes``, ``margin``, ``max_overshoot``, ``max_shapes``, ``refine``,
-        ``refine_samples`` or pair.
+        ``refine_samples``, ``cover`` or pair.
     UnknownLinkError : a link of the ``shapes`` dict or of ``pairs`` the robot does not have.
     """
     modes = link_modes(robot, shapes)
@@ -195,6 +208,7 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
         raise InvalidValueError("max_shapes", max_shapes, "an integer >= 1")
     refine_v = check_count("refine", refine, 0)
     samples_v = check_count("refine_samples", refine_samples, 1)
+    cover_v = check_cover(cover)
     active = _check_pairs(robot, pairs) if pairs is not None else default_pairs(robot)
     configurations = _keep_clear_configurations(robot, keep_clear)
     planes = clearance_planes(robot, active, configurations) if configurations else {}
@@ -205,6 +219,7 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
     swept: set[tuple[str, str]] = set()
 
     links = list(robot.links)
+    pieces = {link: link_pieces(robot, link) for link in links} if cover_v == "mesh" else {}
     bar: Any = None
     if progress:
         bar = progress_bar(len(links), f"fit {robot.name}", True, unit="link")
@@ -212,7 +227,7 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
     def fit_links(todo: Sequence[str], link_planes: Mapping[str, np.ndarray]) -> list[list[Shape]]:
         def one(link: str) -> list[Shape]:
             shapes_ = fit_link(robot, link, modes[link], margin_v, overshoot_v, int(max_shapes),
-                               link_planes.get(link))
+                               link_planes.get(link), pieces.get(link))
             if bar is not None:
                 bar.update(1)
             return shapes_
@@ -285,7 +300,7 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
     settings = {"method": method, "margin": margin_v, "max_overshoot": overshoot_v,
                 "max_shapes": int(max_shapes), "keep_clear": sorted(configurations) if configurations else [],
                 "separate": bool(separate), "separated_pairs": sorted([list(p) for p in used]),
-                "version": FIT_VERSION}
+                "cover": cover_v, "version": FIT_VERSION}
     if refine_v:
         settings["refine"] = {"rounds": refine_v, "samples": samples_v, "seed": REFINE_SEED,
                               "pairs_separated": rounds}

@@ -28,10 +28,13 @@ from ..geometry.shapes import Shape
 from ..robot.primitives import geometry_vertices
 from .capsule import principal_axes
 from .multi import VIOLATION_TOL, _cell_hull, best_shape
-from .verify import enclose, normalised_radius, union_violation
+from .verify import enclose, normalised_radius, support_many
 
 COVERS = ("hull", "mesh")
-MIN_GAIN = 0.10  # a cut must lower the summed volume by this fraction (or lower the violation)
+MIN_GAIN = 0.10  # a cut must lower the summed volume by this fraction ...
+CROSSING_GAIN = 1e-3  # ... or the half-spaces' crossing by this much (metres, weighted)
+CROSSING_CUTS = 3
+MAX_GROWTH = 1.25  # a cut may not raise the summed volume more than this factor  # cuts along the most crossed half-spaces tried per split
 PRUNE_ROUNDS = 2
 
 
@@ -65,6 +68,13 @@ class Pieces:
             return c
         return np.vstack([c, np.array([self.vertices[s].mean(axis=0) for s in self.solids])])
 
+    def all_of(self, flags: np.ndarray) -> np.ndarray:
+        """(count,) bool per piece: all its vertices have ``flags`` (K,) set."""
+        out = flags[self.triangles].all(axis=1)
+        if not self.solids:
+            return out
+        return np.concatenate([out, [bool(flags[s].all()) for s in self.solids]])
+
     def vertex_indices(self, group: np.ndarray) -> np.ndarray:
         """Unique vertex indices used by the pieces ``group`` (indices into the pieces)."""
         t = len(self.triangles)
@@ -96,13 +106,10 @@ def link_pieces(robot: Any, link: str) -> Pieces:
 
 def _inside(shapes: Sequence[Shape], pieces: Pieces) -> np.ndarray:
     """(S, count) bool: piece i lies inside shape s (every vertex of it does)."""
-    t = len(pieces.triangles)
     out = np.zeros((len(shapes), pieces.count), dtype=bool)
     for s, shape in enumerate(shapes):
-        v = shape.contains(pieces.vertices)  # the verdict on the whole array (see multi.certify_union)
-        out[s, :t] = v[pieces.triangles].all(axis=1)
-        for j, solid in enumerate(pieces.solids):
-            out[s, t + j] = bool(v[solid].all())
+        # the verdict on the whole array (see multi.certify_union)
+        out[s] = pieces.all_of(np.asarray(shape.contains(pieces.vertices), dtype=bool))
     return out
 
 
@@ -134,28 +141,84 @@ def certify_pieces(shapes: list[Shape], pieces: Pieces) -> list[Shape]:
     raise RuntimeError("mesh cover could not be certified")  # pragma: no cover - would be a bug
 
 
-def _fit_group(pieces: Pieces, group: np.ndarray, kinds: Sequence[str], planes: np.ndarray | None,
-               full: bool = False) -> Shape:
+class _Planes:
+    """Half-spaces for a mesh cover: rows ``(n, o)`` (P, 4) and their contact points (P, 3),
+    NaN for a half-space that concerns every piece (clearance and separator planes, which contain
+    the link's hull). A half-space *binds* a group whose pieces all lie in it; it *concerns* a
+    group with a piece within :data:`.mesh_refine.CONTACT_RADIUS` of its contact point."""
+
+    def __init__(self, planes: np.ndarray | None) -> None:
+        arr = np.zeros((0, 7)) if planes is None else np.asarray(planes, dtype=np.float64)
+        if arr.ndim != 2 or arr.shape[1] not in (4, 7):
+            raise ValueError(f"planes of shape {arr.shape}, expected (P, 4) or (P, 7)")
+        if arr.shape[1] == 4:
+            arr = np.column_stack([arr, np.full((len(arr), 3), np.nan)])
+        self.rows = arr[:, :4]
+        self.contacts = arr[:, 4:7]
+        self.local = ~np.isnan(self.contacts[:, 0])
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    def bound(self, vertices: np.ndarray) -> np.ndarray:
+        """(P,) bool: every vertex (K, 3) lies in the half-space."""
+        if not len(self):
+            return np.zeros(0, dtype=bool)
+        return ((vertices @ self.rows[:, :3].T) <= self.rows[:, 3] + 1e-12).all(axis=0)
+
+    def near(self, centroids: np.ndarray) -> np.ndarray:
+        """(P,) bool: the half-space concerns pieces with these centroids (C, 3)."""
+        from .mesh_refine import CONTACT_RADIUS
+
+        out = np.ones(len(self), dtype=bool)
+        if self.local.any() and len(centroids):
+            c = self.contacts[self.local]
+            d2 = ((centroids[:, None, :] - c[None, :, :]) ** 2).sum(axis=-1).min(axis=0)
+            out[self.local] = d2 <= CONTACT_RADIUS ** 2
+        return out
+
+
+@dataclass
+class _Group:
+    pieces: np.ndarray  # indices into the link's pieces
+    shape: Shape
+    crossing: np.ndarray  # (P,) how far the shape crosses each half-space that concerns the group
+    volume: float
+    final: bool = False
+
+
+def _fit_group(pieces: Pieces, group: np.ndarray, kinds: Sequence[str], planes: _Planes,
+               centroids: np.ndarray, full: bool = False) -> _Group:
     pts = pieces.vertices[pieces.vertex_indices(group)]
-    return best_shape(_cell_hull(pts), kinds, planes, full=full)
+    bound = planes.bound(pts)
+    rows = planes.rows[bound] if bound.any() else None
+    shape = best_shape(_cell_hull(pts), kinds, rows, full=full)
+    crossing = np.zeros(len(planes))
+    if len(planes):
+        n = planes.rows[:, :3]
+        h = np.einsum("ij,ij->i", support_many(shape, n), n)
+        crossing = np.where(planes.near(centroids[group]), np.maximum(h - planes.rows[:, 3], 0.0), 0.0)
+    return _Group(group, shape, crossing, float(shape.volume))
 
 
-def _score(shapes: Sequence[Shape], planes: np.ndarray | None) -> tuple[float, float]:
-    v = union_violation(list(shapes), planes)
-    return (v if v > VIOLATION_TOL else 0.0, float(sum(s.volume for s in shapes)))
+def _score(groups: Sequence[_Group]) -> tuple[float, float]:
+    """(crossing of the union, summed volume); a half-space crossed by two groups counts once."""
+    cross = float(np.max([g.crossing for g in groups], axis=0).sum()) if len(groups[0].crossing) else 0.0
+    return (cross if cross > VIOLATION_TOL else 0.0, float(sum(g.volume for g in groups)))
 
 
-def _cuts(pieces: Pieces, group: np.ndarray, centroids: np.ndarray) -> list[np.ndarray]:
+def _cuts(pieces: Pieces, group: _Group, centroids: np.ndarray, planes: _Planes) -> list[np.ndarray]:
     """Candidate bisections of ``group``: boolean masks (one side) over the group's pieces."""
-    c = centroids[group]
+    c = centroids[group.pieces]
     out = []
-    for axis in principal_axes(pieces.vertices[pieces.vertex_indices(group)]):
+    for axis in principal_axes(pieces.vertices[pieces.vertex_indices(group.pieces)]):
         p = c @ axis
         for cut in (0.5 * (p.min() + p.max()), float(np.median(p))):
             out.append(p <= cut)
     # 2-means on the centroids, started from the two ends of the main axis
     p = c @ principal_axes(c)[0]
     m = np.stack([c[int(np.argmin(p))], c[int(np.argmax(p))]])
+    side = np.ones(len(c), dtype=bool)
     for _ in range(20):
         side = np.linalg.norm(c - m[0], axis=1) <= np.linalg.norm(c - m[1], axis=1)
         if side.all() or not side.any():
@@ -165,25 +228,32 @@ def _cuts(pieces: Pieces, group: np.ndarray, centroids: np.ndarray) -> list[np.n
             break
         m = m_new
     out.append(side)
+    # the pieces inside a half-space the group crosses, apart from the others (the inside part can
+    # then keep to it); the most crossed half-spaces first
+    for k in np.argsort(group.crossing)[::-1][:CROSSING_CUTS]:
+        if group.crossing[k] <= VIOLATION_TOL:
+            break
+        n, o = planes.rows[k, :3], planes.rows[k, 3]
+        out.append(pieces.all_of(pieces.vertices @ n <= o + 1e-12)[group.pieces])
     return [s for s in out if 0 < s.sum() < len(s)]
 
 
-def _prune(shapes: list[Shape], groups: list[np.ndarray], pieces: Pieces, kinds: Sequence[str],
-           planes: np.ndarray | None) -> None:
+def _prune(groups: list[_Group], pieces: Pieces, kinds: Sequence[str], planes: _Planes,
+           centroids: np.ndarray) -> None:
     """Each group drops the pieces another shape already contains and is refitted on the rest."""
     for _ in range(PRUNE_ROUNDS):
         changed = False
         for g in range(len(groups)):
-            others = [s for k, s in enumerate(shapes) if k != g]
+            others = [x.shape for k, x in enumerate(groups) if k != g]
             if not others:
                 return
             owned = _inside(others, pieces).any(axis=0)
-            keep = groups[g][~owned[groups[g]]]
-            if len(keep) == len(groups[g]) or len(keep) == 0:
+            keep = groups[g].pieces[~owned[groups[g].pieces]]
+            if len(keep) == len(groups[g].pieces) or len(keep) == 0:
                 continue
-            shape = _fit_group(pieces, keep, kinds, planes)
-            if _score([shape], planes) <= _score([shapes[g]], planes):
-                groups[g], shapes[g] = keep, shape
+            new = _fit_group(pieces, keep, kinds, planes, centroids)
+            if _score([new]) <= _score([groups[g]]):
+                groups[g] = new
                 changed = True
         if not changed:
             return
@@ -193,38 +263,39 @@ def fit_mesh_cover(pieces: Pieces, kinds: Sequence[str], max_shapes: int,
                    planes: np.ndarray | None = None) -> list[Shape]:
     """Shapes (at most ``max_shapes``) whose union contains every piece of ``pieces``.
 
-    ``planes`` (P, 4) half-spaces ``n·x ≤ o`` (link frame) the shapes should keep to, as in
-    :func:`.multi.fit_link_shapes`. The result is certified on every piece (every triangle).
+    ``planes``: half-spaces ``n·x ≤ o`` (link frame) the shapes should keep to, (P, 4) rows
+    (every group, as in :func:`.multi.fit_link_shapes`) or (P, 7) rows ``(n, o, contact)`` from
+    :mod:`.mesh_refine` (NaN contact: every group). The result is certified on every piece.
     """
-    everything = np.arange(pieces.count)
+    pl = _Planes(planes)
     centroids = pieces.centroids()
-    groups = [everything]
-    shapes = [_fit_group(pieces, everything, kinds, planes, full=True)]
-    final = [False]
-    while len(shapes) < max_shapes:
-        open_ = [g for g in range(len(groups)) if not final[g] and len(groups[g]) > 1]
+    groups = [_fit_group(pieces, np.arange(pieces.count), kinds, pl, centroids, full=True)]
+    while len(groups) < max_shapes:
+        open_ = [k for k, g in enumerate(groups) if not g.final and len(g.pieces) > 1]
         if not open_:
             break
-        g = max(open_, key=lambda k: (union_violation([shapes[k]], planes) > VIOLATION_TOL, shapes[k].volume))
-        parent = _score([shapes[g]], planes)
-        best: tuple[tuple[float, float], list[np.ndarray], list[Shape]] | None = None
-        for side in _cuts(pieces, groups[g], centroids):
-            parts = [groups[g][side], groups[g][~side]]
-            cand = [_fit_group(pieces, p, kinds, planes) for p in parts]
-            score = _score(cand, planes)
+        k = max(open_, key=lambda j: (float(groups[j].crossing.sum()) > VIOLATION_TOL,
+                                      float(groups[j].crossing.sum()), groups[j].volume))
+        parent = _score([groups[k]])
+        best: tuple[tuple[float, float], list[_Group]] | None = None
+        for side in _cuts(pieces, groups[k], centroids, pl):
+            cand = [_fit_group(pieces, groups[k].pieces[m], kinds, pl, centroids) for m in (side, ~side)]
+            score = _score(cand)
+            if score[1] > MAX_GROWTH * parent[1]:
+                continue  # two large overlapping shapes: more volume where the pair meets
             if best is None or score < best[0]:
-                best = (score, parts, cand)
+                best = (score, cand)
         if best is None:
-            final[g] = True
+            groups[k].final = True
             continue
-        (viol, vol), parts, cand = best
-        if viol < parent[0] - VIOLATION_TOL or (viol <= parent[0] + VIOLATION_TOL
-                                                and vol < (1.0 - MIN_GAIN) * parent[1]):
-            groups[g:g + 1], shapes[g:g + 1], final[g:g + 1] = parts, cand, [False, False]
+        (cross, vol), cand = best
+        if cross < parent[0] - CROSSING_GAIN or (cross <= parent[0] + VIOLATION_TOL
+                                                 and vol < (1.0 - MIN_GAIN) * parent[1]):
+            groups[k:k + 1] = cand
         else:
-            final[g] = True
-    _prune(shapes, groups, pieces, kinds, planes)
-    return certify_pieces(shapes, pieces)
+            groups[k].final = True
+    _prune(groups, pieces, kinds, pl, centroids)
+    return certify_pieces([g.shape for g in groups], pieces)
 
 
 def check_cover(value: object) -> str:

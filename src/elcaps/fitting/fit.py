@@ -24,6 +24,7 @@ from .clearance import (
     swept_separators,
 )
 from .cover import Pieces, certify_pieces, check_cover, fit_mesh_cover, link_pieces
+from .mesh_refine import mesh_sampled_planes, reduce_mesh_planes
 from .multi import MAX_SHAPES, certify_union, fit_link_shapes
 from .refine import REFERENCE_WEIGHT, merge_raw, reduce_planes, sampled_planes
 from .refine import SAMPLES as REFINE_SAMPLES
@@ -269,6 +270,13 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
     def link_planes_now() -> dict[str, np.ndarray]:
         if not raw:
             return planes
+        if cover_v == "mesh":  # rows (n, o, contact); NaN contact: a half-space for every piece
+            out = {link: np.column_stack([REFERENCE_WEIGHT * pl, np.full((len(pl), 3), np.nan)])
+                   for link, pl in planes.items()}
+            for link, rows in raw.items():
+                extra = reduce_mesh_planes(rows)
+                out[link] = extra if link not in out else np.vstack([out[link], extra])
+            return out
         # the reference postures' and separators' half-spaces keep precedence over the sampled ones
         out = {link: REFERENCE_WEIGHT * pl for link, pl in planes.items()}
         for link, rows in raw.items():
@@ -281,7 +289,7 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
     for r in range(refine_v):
         body = _body(robot, links, results, active)
         Q = robot.random_configurations(samples_v, seed=REFINE_SEED + r)
-        new = sampled_planes(robot, body, active, Q)
+        new = (mesh_sampled_planes if cover_v == "mesh" else sampled_planes)(robot, body, active, Q)
         rounds.append(int(sum(len(v) for v in new.values())) // 2)
         if not new:
             break

@@ -158,7 +158,8 @@ def measure(s: Setup, Q: np.ndarray, start: int = 0, progress: bool = False) -> 
         dh, dm = d[:k_dist], d[:k_mesh]
         out[f"cat.{name}.hull_gaps"] = (dh - hull_d)[hull_d > 0.0]
         out[f"cat.{name}.mesh_gaps"] = (dm - mesh_d)[mesh_d > 0.0]
-        violations = np.count_nonzero(dh > np.maximum(hull_d, 0.0) + ENCLOSURE_TOL) \
+        # a cover="mesh" model's shapes contain the meshes, not their hulls: only the mesh distance bounds them
+        violations = (np.count_nonzero(dh > np.maximum(hull_d, 0.0) + ENCLOSURE_TOL) if body.cover == "hull" else 0) \
             + np.count_nonzero(dm > mesh_d + ENCLOSURE_TOL)
         out[f"{name}.violations"] = np.array([violations], dtype=np.int64)
         free, rejected, jointly, alone = rejection_counts(mesh_hit, shape_hit)

@@ -28,13 +28,16 @@ from ..geometry.shapes import Shape
 from ..robot.primitives import geometry_vertices
 from .capsule import principal_axes
 from .multi import VIOLATION_TOL, _cell_hull, best_shape
+from .refine import GAP_SHARE, MIN_MARGIN
 from .verify import enclose, normalised_radius, support_many
 
 COVERS = ("hull", "mesh")
 MIN_GAIN = 0.10  # a cut must lower the summed volume by this fraction ...
 CROSSING_GAIN = 1e-3  # ... or the half-spaces' crossing by this much (metres, weighted)
-CROSSING_CUTS = 3
-MAX_GROWTH = 1.25  # a cut may not raise the summed volume more than this factor  # cuts along the most crossed half-spaces tried per split
+CROSSING_CUTS = 3  # cuts along the most crossed half-spaces tried per split
+BITE_RADIUS = 0.06  # metres: the part of a group near a half-space's contact point, cut off alone
+MAX_GROWTH = 1.10  # a cut may not raise the summed volume more than this factor
+BLOAT = 1.5  # a group's shape keeps to its half-spaces only if that costs less volume than this factor
 PRUNE_ROUNDS = 2
 
 
@@ -148,23 +151,32 @@ class _Planes:
     group with a piece within :data:`.mesh_refine.CONTACT_RADIUS` of its contact point."""
 
     def __init__(self, planes: np.ndarray | None) -> None:
-        arr = np.zeros((0, 7)) if planes is None else np.asarray(planes, dtype=np.float64)
-        if arr.ndim != 2 or arr.shape[1] not in (4, 7):
-            raise ValueError(f"planes of shape {arr.shape}, expected (P, 4) or (P, 7)")
+        arr = np.zeros((0, 8)) if planes is None else np.asarray(planes, dtype=np.float64)
+        if arr.ndim != 2 or arr.shape[1] not in (4, 8):
+            raise ValueError(f"planes of shape {arr.shape}, expected (P, 4) or (P, 8)")
         if arr.shape[1] == 4:
-            arr = np.column_stack([arr, np.full((len(arr), 3), np.nan)])
+            arr = np.column_stack([arr, np.full((len(arr), 4), np.nan)])
         self.rows = arr[:, :4]
         self.contacts = arr[:, 4:7]
         self.local = ~np.isnan(self.contacts[:, 0])
+        # a mesh half-space binds a group with at least this room over the group's own support
+        # (as :func:`.refine.reduce_planes` floors the margins: no smooth shape hugs closer)
+        self.floor = np.where(self.local, np.minimum(MIN_MARGIN, GAP_SHARE * np.nan_to_num(arr[:, 7])), 0.0)
+
+    def binding(self, vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(bound (P,) bool, rows (P, 4) with each bound mesh half-space moved out to the floor)."""
+        if not len(self):
+            return np.zeros(0, dtype=bool), self.rows
+        n = self.rows[:, :3]
+        h = (vertices @ n.T).max(axis=0)
+        bound = h <= self.rows[:, 3] + 1e-12
+        rows = self.rows.copy()
+        scale = np.linalg.norm(n, axis=1)
+        rows[:, 3] = np.maximum(rows[:, 3], h + scale * self.floor)
+        return bound, rows
 
     def __len__(self) -> int:
         return len(self.rows)
-
-    def bound(self, vertices: np.ndarray) -> np.ndarray:
-        """(P,) bool: every vertex (K, 3) lies in the half-space."""
-        if not len(self):
-            return np.zeros(0, dtype=bool)
-        return ((vertices @ self.rows[:, :3].T) <= self.rows[:, 3] + 1e-12).all(axis=0)
 
     def near(self, centroids: np.ndarray) -> np.ndarray:
         """(P,) bool: the half-space concerns pieces with these centroids (C, 3)."""
@@ -190,14 +202,21 @@ class _Group:
 def _fit_group(pieces: Pieces, group: np.ndarray, kinds: Sequence[str], planes: _Planes,
                centroids: np.ndarray, full: bool = False) -> _Group:
     pts = pieces.vertices[pieces.vertex_indices(group)]
-    bound = planes.bound(pts)
-    rows = planes.rows[bound] if bound.any() else None
-    shape = best_shape(_cell_hull(pts), kinds, rows, full=full)
+    bound, rows = planes.binding(pts)
+    hull = _cell_hull(pts)
+    shape = best_shape(hull, kinds, None, full=full)
+    if bound.any():  # keeping to the half-spaces may cost volume, but not much more (else no use)
+        kept = best_shape(hull, kinds, rows[bound], full=full)
+        if kept.volume <= BLOAT * shape.volume:
+            shape = kept
+        else:
+            bound = np.zeros_like(bound)
     crossing = np.zeros(len(planes))
     if len(planes):
         n = planes.rows[:, :3]
         h = np.einsum("ij,ij->i", support_many(shape, n), n)
-        crossing = np.where(planes.near(centroids[group]), np.maximum(h - planes.rows[:, 3], 0.0), 0.0)
+        offset = np.where(bound, rows[:, 3], planes.rows[:, 3])
+        crossing = np.where(planes.near(centroids[group]), np.maximum(h - offset, 0.0), 0.0)
     return _Group(group, shape, crossing, float(shape.volume))
 
 
@@ -234,7 +253,11 @@ def _cuts(pieces: Pieces, group: _Group, centroids: np.ndarray, planes: _Planes)
         if group.crossing[k] <= VIOLATION_TOL:
             break
         n, o = planes.rows[k, :3], planes.rows[k, 3]
-        out.append(pieces.all_of(pieces.vertices @ n <= o + 1e-12)[group.pieces])
+        inside = pieces.all_of(pieces.vertices @ n <= o + 1e-12)[group.pieces]
+        out.append(inside)
+        if planes.local[k]:  # the part near the contact point, alone (a bite off the link's end)
+            near = np.linalg.norm(c - planes.contacts[k], axis=1) <= BITE_RADIUS
+            out += [near, near & inside]
     return [s for s in out if 0 < s.sum() < len(s)]
 
 

@@ -266,14 +266,19 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
             results.update(zip(todo, fit_links(todo, current), strict=True))
 
     raw: dict[str, np.ndarray] = {}
+    raw_mesh: dict[str, np.ndarray] = {}
 
     def link_planes_now() -> dict[str, np.ndarray]:
-        if not raw:
+        if not raw and not raw_mesh:
             return planes
-        if cover_v == "mesh":  # rows (n, o, contact); NaN contact: a half-space for every piece
-            out = {link: np.column_stack([REFERENCE_WEIGHT * pl, np.full((len(pl), 3), np.nan)])
+        if cover_v == "mesh":  # rows (n, o, contact, gap); NaN contact: a half-space for every piece
+            out = {link: np.column_stack([REFERENCE_WEIGHT * pl, np.full((len(pl), 4), np.nan)])
                    for link, pl in planes.items()}
             for link, rows in raw.items():
+                hull_rows = reduce_planes(robot.vertices(link), rows)
+                extra = np.column_stack([hull_rows, np.full((len(hull_rows), 4), np.nan)])
+                out[link] = extra if link not in out else np.vstack([out[link], extra])
+            for link, rows in raw_mesh.items():
                 extra = reduce_mesh_planes(rows)
                 out[link] = extra if link not in out else np.vstack([out[link], extra])
             return out
@@ -289,13 +294,16 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
     for r in range(refine_v):
         body = _body(robot, links, results, active)
         Q = robot.random_configurations(samples_v, seed=REFINE_SEED + r)
-        new = (mesh_sampled_planes if cover_v == "mesh" else sampled_planes)(robot, body, active, Q)
-        rounds.append(int(sum(len(v) for v in new.values())) // 2)
-        if not new:
+        new = sampled_planes(robot, body, active, Q)
+        # cover="mesh": and half-spaces between the meshes where the hulls overlap
+        new_mesh = mesh_sampled_planes(robot, body, active, Q) if cover_v == "mesh" else {}
+        rounds.append(int(sum(len(v) for v in new.values()) + sum(len(v) for v in new_mesh.values())) // 2)
+        if not new and not new_mesh:
             break
         raw.update(merge_raw(raw, new))
+        raw_mesh.update(merge_raw(raw_mesh, new_mesh))
         link_planes = link_planes_now()
-        todo = [link for link in links if link in new]
+        todo = [link for link in links if link in new or link in new_mesh]
         if bar is not None:
             bar.total += len(todo)
             bar.refresh()

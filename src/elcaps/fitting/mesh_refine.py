@@ -21,7 +21,8 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from .clearance import SLACK
+from .clearance import SLACK, _convex
+from .prepare import hull_vertices
 from .refine import CUTOFF, MIN_GAP
 
 CONTACT_RADIUS = 0.03  # metres: pieces this close to a half-space's contact point are "near" it
@@ -31,9 +32,10 @@ SAME_PLACE = 0.02  # ... and contact points this close (metres) are one
 
 
 def mesh_sampled_planes(robot: Any, body: Any, pairs: Sequence[tuple[str, str]], configurations: np.ndarray,
-                        slack: float = SLACK) -> dict[str, np.ndarray]:
+                        slack: float = SLACK, hull_apart: bool = True) -> dict[str, np.ndarray]:
     """Raw mesh half-spaces per link from ``configurations`` (N, nq): ``{link: (R, 8)}`` rows
-    ``(n (3), o, contact (3), gap)`` in the link frame."""
+    ``(n (3), o, contact (3), gap)`` in the link frame. With ``hull_apart`` the configurations
+    whose link hulls are :data:`.refine.MIN_GAP` apart are skipped (the hulls' plane serves)."""
     from ..check.checker import Checker  # local: the checker imports the compiled batch kernels
 
     if not pairs or len(configurations) == 0:
@@ -48,12 +50,19 @@ def mesh_sampled_planes(robot: Any, body: Any, pairs: Sequence[tuple[str, str]],
     data = robot.model.createData()
     req = coal.DistanceRequest()
     out: dict[str, list[np.ndarray]] = {}
+    links = sorted({l for p in pairs for l in p})
+    hulls = {l: _convex(hull_vertices(np.asarray(robot.vertices(l), dtype=np.float64))) for l in links}
     for i in np.unique(hits[:, 0]):
         pin.forwardKinematics(robot.model, data, Q[i])
         pin.updateGeometryPlacements(robot.model, data, gm, gdata)
         poses = robot.link_placements(Q[i])
         for p in hits[hits[:, 0] == i, 1]:
             a, b = checker.pairs[p]
+            if hull_apart:
+                tfa = coal.Transform3s(poses[a].rotation, poses[a].translation)
+                tfb = coal.Transform3s(poses[b].rotation, poses[b].translation)
+                if coal.distance(hulls[a], tfa, hulls[b], tfb, req, coal.DistanceResult()) >= MIN_GAP:
+                    continue  # the hulls' plane (:mod:`.refine`) serves here
             best = None
             for ga in robot.geometry_ids(a):
                 ta = coal.Transform3s(gdata.oMg[ga].rotation, gdata.oMg[ga].translation)
@@ -78,11 +87,11 @@ def mesh_sampled_planes(robot: Any, body: Any, pairs: Sequence[tuple[str, str]],
 
 
 def reduce_mesh_planes(raw: np.ndarray, max_planes: int = MESH_MAX_PLANES) -> np.ndarray:
-    """At most ``max_planes`` rows ``(n, o, contact)`` (P, 7) of the raw rows (R, 8): the
+    """At most ``max_planes`` rows ``(n, o, contact, gap)`` (P, 8) of the raw rows (R, 8): the
     smallest gaps first; a row whose normal and contact point are both close to a kept row's
     (:data:`CONE`, :data:`SAME_PLACE`) is dropped."""
     if raw is None or len(raw) == 0:
-        return np.zeros((0, 7))
+        return np.zeros((0, 8))
     kept: list[int] = []
     for i in np.argsort(raw[:, 7], kind="stable"):
         if all(raw[i, :3] @ raw[j, :3] <= CONE or np.linalg.norm(raw[i, 4:7] - raw[j, 4:7]) > SAME_PLACE
@@ -90,4 +99,4 @@ def reduce_mesh_planes(raw: np.ndarray, max_planes: int = MESH_MAX_PLANES) -> np
             kept.append(int(i))
             if len(kept) == max_planes:
                 break
-    return raw[kept, :7]
+    return raw[kept]

@@ -211,6 +211,11 @@ def _fit_group(pieces: Pieces, group: np.ndarray, kinds: Sequence[str], planes: 
             shape = kept
         else:
             bound = np.zeros_like(bound)
+    return _measure(shape, group, bound, rows, planes, centroids)
+
+
+def _measure(shape: Shape, group: np.ndarray, bound: np.ndarray, rows: np.ndarray, planes: _Planes,
+             centroids: np.ndarray) -> _Group:
     crossing = np.zeros(len(planes))
     if len(planes):
         n = planes.rows[:, :3]
@@ -218,6 +223,23 @@ def _fit_group(pieces: Pieces, group: np.ndarray, kinds: Sequence[str], planes: 
         offset = np.where(bound, rows[:, 3], planes.rows[:, 3])
         crossing = np.where(planes.near(centroids[group]), np.maximum(h - offset, 0.0), 0.0)
     return _Group(group, shape, crossing, float(shape.volume))
+
+
+def cover_score(shapes: Sequence[Shape], pieces: Pieces, planes: np.ndarray | None) -> tuple[float, float]:
+    """(half-space crossing, summed volume) of ``shapes`` that cover ``pieces``, each shape judged
+    on the pieces it owns (the first shape containing each): lower is better."""
+    pl = _Planes(planes)
+    centroids = pieces.centroids()
+    owner = _inside(shapes, pieces).argmax(axis=0)
+    groups = []
+    for s, shape in enumerate(shapes):
+        group = np.flatnonzero(owner == s)
+        if len(group) == 0:
+            groups.append(_Group(group, shape, np.zeros(len(pl)), float(shape.volume)))
+            continue
+        bound, rows = pl.binding(pieces.vertices[pieces.vertex_indices(group)])
+        groups.append(_measure(shape, group, bound, rows, pl, centroids))
+    return _score(groups)
 
 
 def _score(groups: Sequence[_Group]) -> tuple[float, float]:

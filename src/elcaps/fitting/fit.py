@@ -23,7 +23,7 @@ from .clearance import (
     sweep_grids,
     swept_separators,
 )
-from .cover import Pieces, certify_pieces, check_cover, fit_mesh_cover, link_pieces
+from .cover import Pieces, certify_pieces, check_cover, cover_score, fit_mesh_cover, link_pieces
 from .mesh_refine import mesh_sampled_planes, reduce_mesh_planes
 from .multi import MAX_SHAPES, certify_union, fit_link_shapes
 from .refine import REFERENCE_WEIGHT, merge_raw, reduce_planes, sampled_planes
@@ -135,6 +135,12 @@ def fit_link(robot: Any, link: str, mode: str = "auto", margin: float = 0.0,
     vertices = robot.vertices(link)
     if pieces is not None:
         shapes = fit_mesh_cover(pieces, _kinds_for(mode), max_shapes, planes)
+        # the hull fit (on the half-spaces that contain the hull) where it does better
+        every = None if planes is None else planes[np.isnan(planes[:, 4])][:, :4] if planes.shape[1] > 4 else planes
+        hull_fit = certify_pieces(fit_link_shapes(vertices, _kinds_for(mode), max_overshoot, max_shapes, every),
+                                  pieces)
+        if cover_score(hull_fit, pieces, planes) < cover_score(shapes, pieces, planes):
+            shapes = hull_fit
     else:
         shapes = fit_link_shapes(vertices, _kinds_for(mode), max_overshoot, max_shapes, planes)
     # a vertex exactly on a surface must stay inside after the model file's round trip (each

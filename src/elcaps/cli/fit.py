@@ -50,6 +50,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "(fewer false positives, more shapes, slower; default: 0)")
     p.add_argument("--refine-samples", type=positive_int, default=None, metavar="N",
                    help="configurations sampled per refinement round (default: 300)")
+    p.add_argument("--cover", choices=("hull", "mesh"), default="hull",
+                   help="what each link's shapes contain: its convex hull (default; needed by --exact hulls) "
+                        "or its mesh, every triangle in one shape (non-convex links get shapes that follow them)")
     add_json_argument(p)
     p.set_defaults(func=run)
 
@@ -80,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
     extra = {} if args.refine_samples is None else {"refine_samples": args.refine_samples}
     body = fit(robot, shapes=args.shapes, margin=args.margin, max_overshoot=args.max_overshoot,
                max_shapes=args.max_shapes, keep_clear=None if args.keep_clear == "none" else "reference",
-               refine=args.refine, progress=not args.json and sys.stderr.isatty(), **extra)
+               refine=args.refine, progress=not args.json and sys.stderr.isatty(), cover=args.cover, **extra)
     path = body.save(output)
     rows = link_rows(robot, body)
     ratios = [r["ratio"] for r in rows if r["ratio"] is not None]

@@ -225,11 +225,9 @@ def _measure(shape: Shape, group: np.ndarray, bound: np.ndarray, rows: np.ndarra
     return _Group(group, shape, crossing, float(shape.volume))
 
 
-def cover_score(shapes: Sequence[Shape], pieces: Pieces, planes: np.ndarray | None) -> tuple[float, float, float]:
-    """(crossing of the half-spaces that contain the link's hull, crossing of the mesh half-spaces,
-    summed volume) of ``shapes`` that cover ``pieces``, each shape judged on the pieces it owns
-    (the first shape containing each): lower is better. The half-spaces that hold for the whole
-    link (separators, reference postures, hull refinement) take precedence, as in hull mode."""
+def cover_score(shapes: Sequence[Shape], pieces: Pieces, planes: np.ndarray | None) -> tuple[float, float]:
+    """(half-space crossing, summed volume) of ``shapes`` that cover ``pieces``, each shape judged
+    on the pieces it owns (the first shape containing each): lower is better."""
     pl = _Planes(planes)
     centroids = pieces.centroids()
     owner = _inside(shapes, pieces).argmax(axis=0)
@@ -241,12 +239,7 @@ def cover_score(shapes: Sequence[Shape], pieces: Pieces, planes: np.ndarray | No
             continue
         bound, rows = pl.binding(pieces.vertices[pieces.vertex_indices(group)])
         groups.append(_measure(shape, group, bound, rows, pl, centroids))
-    if not len(pl):
-        return (0.0, 0.0, float(sum(g.volume for g in groups)))
-    cross = np.max([g.crossing for g in groups], axis=0)
-    whole, local = float(cross[~pl.local].sum()), float(cross[pl.local].sum())
-    return (whole if whole > VIOLATION_TOL else 0.0, local if local > VIOLATION_TOL else 0.0,
-            float(sum(g.volume for g in groups)))
+    return _score(groups)
 
 
 def _score(groups: Sequence[_Group]) -> tuple[float, float]:

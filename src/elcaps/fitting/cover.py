@@ -39,13 +39,16 @@ BITE_RADIUS = 0.06  # metres: the part of a group near a half-space's contact po
 MAX_GROWTH = 1.10  # a cut may not raise the summed volume more than this factor
 BLOAT = 1.5  # a group's shape keeps to its half-spaces only if that costs less volume than this factor
 PRUNE_ROUNDS = 2
+MAX_EDGE = 0.02  # metres: longer triangle edges are split (a split triangle may straddle two shapes)
+SUBDIVISIONS = 12  # rounds of edge splitting at most (each halves the longest edge)
 
 
 @dataclass(frozen=True)
 class Pieces:
     """A link's collision geometry as pieces that must each lie inside one convex shape.
 
-    ``vertices`` (K, 3) is the link's vertex array (``robot.vertices(link)``, link frame);
+    ``vertices`` (K, 3) is the link's vertex array (``robot.vertices(link)``, link frame, then the
+    midpoints added by :func:`subdivide`);
     ``triangles`` (T, 3) vertex indices of the mesh triangles (a vertex no triangle uses is a
     degenerate triangle ``(i, i, i)``); ``solids`` the vertex indices of each primitive (a box's 8
     corners, ...), each of which must lie in a single shape as a whole.
@@ -86,8 +89,9 @@ class Pieces:
         return np.unique(np.concatenate(parts)) if parts else np.zeros(0, dtype=np.int64)
 
 
-def link_pieces(robot: Any, link: str) -> Pieces:
-    """The pieces of ``link`` (see :class:`Pieces`), indexed into ``robot.vertices(link)``."""
+def link_pieces(robot: Any, link: str, max_edge: float = MAX_EDGE) -> Pieces:
+    """The pieces of ``link`` (see :class:`Pieces`): its triangles (indices into
+    ``robot.vertices(link)``), long ones split by :func:`subdivide`, and its primitives."""
     vertices = np.asarray(robot.vertices(link), dtype=np.float64)
     tris, solids, offset = [], [], 0
     for gid in robot.geometry_ids(link):
@@ -104,7 +108,42 @@ def link_pieces(robot: Any, link: str) -> Pieces:
     if offset != len(vertices):  # pragma: no cover - the robot's vertex array is built the same way
         raise RuntimeError(f"{link}: pieces index {offset} vertices, the link has {len(vertices)}")
     triangles = np.vstack(tris) if tris else np.zeros((0, 3), dtype=np.int64)
+    vertices, triangles = subdivide(vertices, triangles, max_edge)
     return Pieces(vertices, triangles, tuple(solids))
+
+
+def subdivide(vertices: np.ndarray, triangles: np.ndarray, max_edge: float = MAX_EDGE
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """Split every triangle (T, 3) with an edge longer than ``max_edge`` at that edge's midpoint,
+    until none is: the halves cover the triangle exactly, so a union of convex shapes that holds
+    each half in one shape holds the triangle. Midpoints are appended to ``vertices`` (K, 3)."""
+    verts = [vertices]
+    count = len(vertices)
+    done = []
+    for _ in range(SUBDIVISIONS):
+        p = np.concatenate(verts)[triangles]  # (T, 3, 3)
+        edges = np.stack([np.linalg.norm(p[:, 1] - p[:, 0], axis=1), np.linalg.norm(p[:, 2] - p[:, 1], axis=1),
+                          np.linalg.norm(p[:, 0] - p[:, 2], axis=1)], axis=1)
+        longest = edges.argmax(axis=1)
+        split = edges.max(axis=1) > max_edge
+        done.append(triangles[~split])
+        if not split.any():
+            break
+        t = triangles[split]
+        k = longest[split]
+        # rotate each triangle so that its longest edge is (v0, v1)
+        i0 = t[np.arange(len(t)), k]
+        i1 = t[np.arange(len(t)), (k + 1) % 3]
+        i2 = t[np.arange(len(t)), (k + 2) % 3]
+        all_v = np.concatenate(verts)
+        mids = 0.5 * (all_v[i0] + all_v[i1])
+        im = np.arange(count, count + len(t))
+        verts.append(mids)
+        count += len(t)
+        triangles = np.vstack([np.column_stack([i0, im, i2]), np.column_stack([im, i1, i2])])
+    else:
+        done.append(triangles)
+    return np.concatenate(verts), np.vstack(done) if done else triangles
 
 
 def _inside(shapes: Sequence[Shape], pieces: Pieces) -> np.ndarray:

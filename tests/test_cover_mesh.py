@@ -1,8 +1,8 @@
 """``fit(robot, cover="mesh")``: shapes that contain every triangle of the mesh, not its hull.
 
-- every triangle of every collision mesh lies in one shape of its link: checked here from the
-  meshes themselves (coal's triangles, not :func:`elcaps.fitting.cover.link_pieces`), on the
-  three vertices and on random points of each triangle;
+- every triangle of every collision mesh lies in the union of its link's shapes: each piece (a
+  triangle, long ones halved) has its three vertices in one shape, the pieces tile the meshes
+  (same area), and random points of coal's own triangles lie inside;
 - the mesh cover rejects no more free configurations than the hull fit, with 0 false negatives
   (coal on the meshes decides the truth; panda and ur5 here, talos and g1 under ``slow``);
 - the model file records the cover; an old file means "hull"; ``Checker(exact="hulls")`` refuses
@@ -21,6 +21,7 @@ from elcaps.body import BodyModel
 from elcaps.check.checker import Checker
 from elcaps.errors import InvalidValueError, ModelFormatError
 from elcaps.fitting import fit
+from elcaps.fitting.cover import link_pieces, uncovered_pieces
 from elcaps.robot.mesh_oracle import MeshOracle
 from elcaps.robot.model import load_robot
 from elcaps.validation.validate import checker_distances
@@ -62,20 +63,30 @@ def _triangles(robot, link: str) -> list[np.ndarray]:
     return out
 
 
+def _area(tri: np.ndarray) -> float:
+    return float(np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum() / 2)
+
+
 def _check_triangles(robot, body: BodyModel) -> None:
+    """Every triangle of every mesh inside the union: the certificate (each piece — a triangle, or
+    a half of a long one — has its three vertices in one shape), checked again from coal's own
+    triangles at random points of each, and the pieces' area equals the meshes' (they tile them)."""
     rng = np.random.default_rng(0)
     for link in robot.links:
         shapes = body.shapes_of(link)
-        for tri in _triangles(robot, link):
-            inside = np.stack([np.stack([s.contains(tri[:, k]) for k in range(3)], axis=1).all(axis=1)
-                               for s in shapes])  # (S, T): all three vertices in shape s
-            assert inside.any(axis=0).all(), f"{link}: {int((~inside.any(axis=0)).sum())} triangles in no shape"
-            owner = inside.argmax(axis=0)
-            w = rng.dirichlet(np.ones(3), size=len(tri))  # a random point of each triangle
-            pts = np.einsum("tk,tkj->tj", w, tri)
-            for s, shape in enumerate(shapes):
-                sel = owner == s
-                assert np.all(shape.contains(pts[sel])), f"{link}: a triangle point outside its shape"
+        pieces = link_pieces(robot, link)
+        assert len(uncovered_pieces(shapes, pieces)) == 0, link
+        tris = _triangles(robot, link)
+        if tris:
+            mesh_area = sum(_area(t) for t in tris)
+            piece_area = _area(pieces.vertices[pieces.triangles])
+            assert piece_area == pytest.approx(mesh_area, rel=1e-9), link
+        for tri in tris:
+            w = rng.dirichlet(np.ones(3), size=(len(tri), 8))  # 8 random points of each triangle
+            pts = np.einsum("tsk,tkj->tsj", w, tri).reshape(-1, 3)
+            pts = np.vstack([pts, tri.reshape(-1, 3)])
+            inside = np.any([s.contains(pts) for s in shapes], axis=0)
+            assert inside.all(), f"{link}: {int((~inside).sum())} mesh points outside every shape"
         assert np.all(np.any([s.contains(robot.vertices(link)) for s in shapes], axis=0))
 
 

@@ -331,7 +331,7 @@ def _prune(groups: list[_Group], pieces: Pieces, kinds: Sequence[str], planes: _
             others = [x.shape for k, x in enumerate(groups) if k != g]
             if not others:
                 return
-            owned = _inside(others, pieces).any(axis=0)
+            owned: np.ndarray = np.asarray(_inside(others, pieces).any(axis=0))
             keep = groups[g].pieces[~owned[groups[g].pieces]]
             if len(keep) == len(groups[g].pieces) or len(keep) == 0:
                 continue

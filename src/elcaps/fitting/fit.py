@@ -118,7 +118,7 @@ def _keep_clear_configurations(robot: Any, keep_clear: object) -> dict[str, np.n
             raise InvalidValueError("keep_clear", keep_clear, "'reference', a list of configurations or None")
         return reference_configurations(robot)
     out = {}
-    for i, q in enumerate(keep_clear):  # type: ignore[union-attr]
+    for i, q in enumerate(keep_clear):  # type: ignore[arg-type,var-annotated]
         arr, _ = robot.check_configurations(q)
         if arr.shape[0] != 1:
             raise InvalidValueError("keep_clear configuration", np.shape(q), f"({robot.nq},)")
@@ -207,7 +207,7 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
     UnknownLinkError : a link of the ``shapes`` dict or of ``pairs`` the robot does not have.
     """
     modes = link_modes(robot, shapes)
-    margin_v = _check_length("margin", margin)
+    margin_v = float(_check_length("margin", margin) or 0.0)
     overshoot_v = _check_length("max_overshoot", max_overshoot, allow_none=True)
     if overshoot_v == 0:
         raise InvalidValueError("max_overshoot", max_overshoot, "a number > 0 or None")
@@ -319,7 +319,7 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
         bar.close()
     entries = [LinkShape(link, shape) for link in links for shape in results[link]]
     method = shapes if isinstance(shapes, str) else {"default": "auto", "overrides": dict(shapes)}
-    settings = {"method": method, "margin": margin_v, "max_overshoot": overshoot_v,
+    settings: dict[str, Any] = {"method": method, "margin": margin_v, "max_overshoot": overshoot_v,
                 "max_shapes": int(max_shapes), "keep_clear": sorted(configurations) if configurations else [],
                 "separate": bool(separate), "separated_pairs": sorted([list(p) for p in used]),
                 "cover": cover_v, "version": FIT_VERSION}

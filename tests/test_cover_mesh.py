@@ -144,3 +144,16 @@ def test_bad_cover_is_refused():
     robot = _robot("ur5")
     with pytest.raises(InvalidValueError, match="cover"):
         fit(robot, cover="surface")
+
+
+def test_cli_fit_cover_mesh_and_exact_hulls_refused(tmp_path, capsys):
+    from elcaps.cli.main import main
+
+    out = tmp_path / "ur5_mesh.json"
+    assert main(["fit", "ur5", "-o", str(out), "--json", "--cover", "mesh"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["fit"]["cover"] == "mesh" and BodyModel.load(out).cover == "mesh"
+    assert main(["check", "ur5", "--model", str(out), "--random", "3", "--exact", "hulls"]) == 2
+    err = [line for line in capsys.readouterr().err.strip().splitlines() if "warning:" not in line]
+    assert len(err) == 1 and "exact" in err[0] and "cover='mesh'" in err[0]
+    assert main(["check", "ur5", "--model", str(out), "--random", "3", "--exact", "meshes", "--json"]) == 0

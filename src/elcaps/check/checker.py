@@ -72,6 +72,9 @@ class Checker:
         """The compiled plan (:class:`elcaps.check.plan.CheckPlan`, read-only): shapes, shape pairs, rows."""
         if exact is not None and (not isinstance(exact, str) or exact not in EXACT_MODES):
             raise InvalidValueError("exact", exact, "None or one of " + ", ".join(EXACT_MODES))
+        if exact == "hulls" and body.cover != "hull":  # the hull filter needs shapes that contain the hulls
+            raise InvalidValueError("exact", exact, f"'meshes' or None for a model fitted with cover={body.cover!r} "
+                                    "(its shapes need not contain the convex hulls)")
         self.robot = robot
         self.body = body
         self.method = method

@@ -16,6 +16,10 @@ remaining dimensions are solved exactly or by a one-dimensional search:
 * elliptical capsule: ``x[5:7]`` are log semi-axes (a, b), scaled up until every point's
   normalised in-plane radius is ≤ 1; then the cap height ``c`` and the length are chosen jointly:
   ``V(c) = π a b (max(0, e1(c) - e0(c)) + 4/3 c)`` is convex in ``c`` (golden section).
+
+The kernels are scalar loops over C-contiguous float64 arrays (no ``np.linalg``, no ``@``, no
+array expressions): numba compiles such code in a fraction of the time array expressions take,
+and one argument layout means one specialisation each (docs/cold_start.md).
 """
 
 from __future__ import annotations
@@ -64,6 +68,26 @@ def rotvec_matrix(rx: float, ry: float, rz: float) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True)
+def rotated(rot0: np.ndarray, rx: float, ry: float, rz: float) -> np.ndarray:
+    """``rot0 @ rotvec_matrix(rx, ry, rz)`` (3, 3)."""
+    r = rotvec_matrix(rx, ry, rz)
+    out = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = rot0[i, 0] * r[0, j] + rot0[i, 1] * r[1, j] + rot0[i, 2] * r[2, j]
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _offset_origin(c0: np.ndarray, rot: np.ndarray, ox: float, oy: float) -> np.ndarray:
+    """``c0 + rot[:, 0] * ox + rot[:, 1] * oy`` (3,)."""
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = c0[i] + rot[i, 0] * ox + rot[i, 1] * oy
+    return out
+
+
+@njit(cache=True, nogil=True)
 def local_coordinates(points: np.ndarray, rot: np.ndarray, center: np.ndarray) -> np.ndarray:
     """(K, 3) coordinates of ``points`` in the frame (``rot`` columns, origin ``center``)."""
     k = points.shape[0]
@@ -84,9 +108,10 @@ def local_planes(planes: np.ndarray, rot: np.ndarray, origin: np.ndarray) -> np.
     ``(l_x, l_y, l_z, m)`` with ``l = rotᵀ n`` and ``m = o - n·origin`` (so ``l·y ≤ m``)."""
     out = np.empty((planes.shape[0], 4))
     for k in range(planes.shape[0]):
-        n = planes[k, :3]
-        out[k, :3] = rot.T @ n
-        out[k, 3] = planes[k, 3] - n @ origin
+        n0, n1, n2 = planes[k, 0], planes[k, 1], planes[k, 2]
+        for j in range(3):
+            out[k, j] = rot[0, j] * n0 + rot[1, j] * n1 + rot[2, j] * n2
+        out[k, 3] = planes[k, 3] - (n0 * origin[0] + n1 * origin[1] + n2 * origin[2])
     return out
 
 
@@ -142,8 +167,14 @@ def capsule_given_axis(z: np.ndarray, rho2: np.ndarray, pl: np.ndarray) -> tuple
 
     Returns (cost, volume, radius, e0, e1), the segment from ``e0`` to ``e1`` (``e0 == e1`` allowed).
     """
-    rmin = math.sqrt(max(rho2.max(), 0.0))
-    zmin, zmax = z.min(), z.max()
+    m = 0.0
+    zmin = np.inf
+    zmax = -np.inf
+    for i in range(z.shape[0]):
+        m = max(m, rho2[i])
+        zmin = min(zmin, z[i])
+        zmax = max(zmax, z[i])
+    rmin = math.sqrt(m)
     half = 0.5 * (zmax - zmin)
     rmax = math.sqrt(rmin * rmin + half * half)
     if rmax - rmin < 1e-12:
@@ -197,7 +228,7 @@ def capsule_solve(points: np.ndarray, rot0: np.ndarray, c0: np.ndarray, x: np.nd
     with ``R = R0 @ rotvec(rx, ry, 0)`` and the segment is ``c0 + R @ (ox, oy, e)`` for ``e``
     in ``[e0, e1]``.
     """
-    rot = rot0 @ rotvec_matrix(x[0], x[1], 0.0)
+    rot = rotated(rot0, x[0], x[1], 0.0)
     y = local_coordinates(points, rot, c0)
     k = y.shape[0]
     z = np.empty(k)
@@ -207,8 +238,7 @@ def capsule_solve(points: np.ndarray, rot0: np.ndarray, c0: np.ndarray, x: np.nd
         dy = y[i, 1] - x[3]
         rho2[i] = dx * dx + dy * dy
         z[i] = y[i, 2]
-    origin = c0 + rot[:, 0] * x[2] + rot[:, 1] * x[3]
-    pl = local_planes(planes, rot, origin)
+    pl = local_planes(planes, rot, _offset_origin(c0, rot, x[2], x[3]))
     f, v, r, e0, e1 = capsule_given_axis(z, rho2, pl)
     out = np.zeros(8)
     out[0] = f
@@ -255,7 +285,12 @@ def ecaps_given_section(z: np.ndarray, s: np.ndarray, a: float, b: float,
 
     Returns (cost, volume, c, e0, e1). Volume and violation are convex in ``c`` (golden section).
     """
-    span = z.max() - z.min()
+    zmin = np.inf
+    zmax = -np.inf
+    for i in range(z.shape[0]):
+        zmin = min(zmin, z[i])
+        zmax = max(zmax, z[i])
+    span = zmax - zmin
     lo = _TINY
     hi = 2.0 * span + 1e-6
     x1 = hi - _GOLD * (hi - lo)
@@ -291,7 +326,7 @@ def ecaps_solve(points: np.ndarray, rot0: np.ndarray, c0: np.ndarray, x: np.ndar
     Returns (10,) ``[cost, volume, a, b, c, e0, e1, ox, oy, violation]``; frame
     ``R = R0 @ rotvec(x[0:3])``, the segment ``c0 + R @ (ox, oy, e)`` for ``e`` in ``[e0, e1]``.
     """
-    rot = rot0 @ rotvec_matrix(x[0], x[1], x[2])
+    rot = rotated(rot0, x[0], x[1], x[2])
     y = local_coordinates(points, rot, c0)
     a = math.exp(x[5])
     b = math.exp(x[6])
@@ -314,8 +349,7 @@ def ecaps_solve(points: np.ndarray, rot0: np.ndarray, c0: np.ndarray, x: np.ndar
         t = 1.0 - rho2[i] * inv
         s[i] = math.sqrt(t) if t > 0.0 else 0.0
         z[i] = y[i, 2]
-    origin = c0 + rot[:, 0] * x[3] + rot[:, 1] * x[4]
-    pl = local_planes(planes, rot, origin)
+    pl = local_planes(planes, rot, _offset_origin(c0, rot, x[3], x[4]))
     f, v, c, e0, e1 = ecaps_given_section(z, s, a, b, pl)
     out = np.empty(10)
     out[0] = f
@@ -341,6 +375,21 @@ def _objective(kind: int, points: np.ndarray, rot0: np.ndarray, c0: np.ndarray, 
 
 
 @njit(cache=True, nogil=True)
+def copy_into(dst: np.ndarray, src: np.ndarray) -> None:
+    """``dst[:] = src`` for (n,) arrays, as a loop (a slice assignment compiles a formatted
+    shape-mismatch error, slow to compile)."""
+    for j in range(dst.shape[0]):
+        dst[j] = src[j]
+
+
+@njit(cache=True, nogil=True)
+def _affine(out: np.ndarray, a: np.ndarray, t: float, b: np.ndarray) -> None:
+    """``out[:] = a + t * (b - a)`` ((n,) arrays)."""
+    for j in range(out.shape[0]):
+        out[j] = a[j] + t * (b[j] - a[j])
+
+
+@njit(cache=True, nogil=True)
 def nelder_mead(kind: int, points: np.ndarray, rot0: np.ndarray, c0: np.ndarray, x0: np.ndarray,
                 step: np.ndarray, max_eval: int, ftol: float, planes: np.ndarray) -> tuple[np.ndarray, float, int]:
     """Minimise the ``kind`` objective from ``x0`` (n,) with initial simplex steps ``step`` (n,).
@@ -353,90 +402,82 @@ def nelder_mead(kind: int, points: np.ndarray, rot0: np.ndarray, c0: np.ndarray,
     n = x0.shape[0]
     simplex = np.empty((n + 1, n))
     values = np.empty(n + 1)
+    centroid = np.empty(n)
+    xr = np.empty(n)
+    xe = np.empty(n)
+    xc = np.empty(n)
+    row = np.empty(n)
     for i in range(n + 1):
-        simplex[i] = x0
+        for j in range(n):
+            simplex[i, j] = x0[j]
         if i > 0:
             simplex[i, i - 1] += step[i - 1]
         values[i] = _objective(kind, points, rot0, c0, simplex[i], planes)
     evals = n + 1
     while evals < max_eval:
-        order = np.argsort(values)
-        simplex = simplex[order]
-        values = values[order]
+        for i in range(1, n + 1):  # stable insertion sort of the vertices by value
+            v = values[i]
+            for j in range(n):
+                row[j] = simplex[i, j]
+            k = i - 1
+            while k >= 0 and values[k] > v:
+                values[k + 1] = values[k]
+                for j in range(n):
+                    simplex[k + 1, j] = simplex[k, j]
+                k -= 1
+            values[k + 1] = v
+            for j in range(n):
+                simplex[k + 1, j] = row[j]
         if values[n] - values[0] <= ftol * abs(values[0]) + 1e-300:
             break
-        centroid = np.zeros(n)
+        for j in range(n):
+            centroid[j] = 0.0
         for i in range(n):
-            centroid += simplex[i]
-        centroid /= n
-        xr = centroid + (centroid - simplex[n])
+            for j in range(n):
+                centroid[j] += simplex[i, j]
+        for j in range(n):
+            centroid[j] /= n
+        worst = simplex[n]
+        _affine(xr, centroid, -1.0, worst)
         fr = _objective(kind, points, rot0, c0, xr, planes)
         evals += 1
         if fr < values[0]:
-            xe = centroid + 2.0 * (centroid - simplex[n])
+            _affine(xe, centroid, -2.0, worst)
             fe = _objective(kind, points, rot0, c0, xe, planes)
             evals += 1
             if fe < fr:
-                simplex[n] = xe
+                copy_into(worst, xe)
                 values[n] = fe
             else:
-                simplex[n] = xr
+                copy_into(worst, xr)
                 values[n] = fr
         elif fr < values[n - 1]:
-            simplex[n] = xr
+            copy_into(worst, xr)
             values[n] = fr
         else:
-            if fr < values[n]:
-                xc = centroid + 0.5 * (xr - centroid)
-            else:
-                xc = centroid + 0.5 * (simplex[n] - centroid)
+            _affine(xc, centroid, 0.5, xr if fr < values[n] else worst)
             fc = _objective(kind, points, rot0, c0, xc, planes)
             evals += 1
             if fc < min(fr, values[n]):
-                simplex[n] = xc
+                copy_into(worst, xc)
                 values[n] = fc
             else:
                 for i in range(1, n + 1):
-                    simplex[i] = simplex[0] + 0.5 * (simplex[i] - simplex[0])
+                    _affine(simplex[i], simplex[0], 0.5, simplex[i])
                     values[i] = _objective(kind, points, rot0, c0, simplex[i], planes)
                 evals += n
-    best = np.argmin(values)
+    best = 0
+    for i in range(1, n + 1):
+        if values[i] < values[best]:
+            best = i
     return simplex[best].copy(), values[best], evals
 
 
-# -- direction grids -------------------------------------------------------------------------------
-@njit(cache=True, nogil=True)
+# -- direction grids (plain numpy: called from Python only) -----------------------------------------
 def fibonacci_directions(n: int, hemisphere: bool) -> np.ndarray:
     """(n, 3) nearly uniform unit vectors on the sphere (or the upper hemisphere z ≥ 0)."""
-    out = np.empty((n, 3))
-    golden = math.pi * (3.0 - math.sqrt(5.0))
-    for i in range(n):
-        if hemisphere:
-            z = 1.0 - (i + 0.5) / n
-        else:
-            z = 1.0 - 2.0 * (i + 0.5) / n
-        r = math.sqrt(max(0.0, 1.0 - z * z))
-        phi = golden * i
-        out[i, 0] = r * math.cos(phi)
-        out[i, 1] = r * math.sin(phi)
-        out[i, 2] = z
-    return out
-
-
-@njit(cache=True, nogil=True)
-def frame_from_axis(axis: np.ndarray) -> np.ndarray:
-    """A rotation (3, 3) whose third column is the unit vector ``axis`` (3,)."""
-    z = axis / math.sqrt(axis @ axis)
-    helper = np.zeros(3)
-    if abs(z[0]) < 0.9:
-        helper[0] = 1.0
-    else:
-        helper[1] = 1.0
-    x = np.cross(helper, z)
-    x /= math.sqrt(x @ x)
-    y = np.cross(z, x)
-    out = np.empty((3, 3))
-    out[:, 0] = x
-    out[:, 1] = y
-    out[:, 2] = z
-    return out
+    i = np.arange(n, dtype=np.float64)
+    z = 1.0 - (i + 0.5) / n if hemisphere else 1.0 - 2.0 * (i + 0.5) / n
+    r = np.sqrt(np.maximum(0.0, 1.0 - z * z))
+    phi = math.pi * (3.0 - math.sqrt(5.0)) * i
+    return np.ascontiguousarray(np.column_stack([r * np.cos(phi), r * np.sin(phi), z]))

@@ -17,42 +17,41 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..geometry.shapes import Capsule
-from ._kernels import (
-    KIND_CAPSULE,
-    capsule_solve,
-    fibonacci_directions,
-    frame_from_axis,
-    nelder_mead,
-    rotvec_matrix,
-)
+from ..geometry.shapes import Capsule, frame_from_axis
+from ._kernels import KIND_CAPSULE, capsule_solve, fibonacci_directions, nelder_mead, rotated
 from .prepare import PointSet
-from .sphere import min_circle
+from .sphere import _welzl
 
 N_DIRECTIONS = 48
 N_STARTS = 3
 
 
 @njit(cache=True, nogil=True)
-def scan_directions(points: np.ndarray, dirs: np.ndarray, planes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Capsule cost for each direction of ``dirs`` (M, 3) with the axis through the projection's
-    minimum enclosing circle centre. ``points`` (K, 3) should be in random order.
+def scan_directions(points: np.ndarray, frames: np.ndarray, planes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Capsule cost for each frame of ``frames`` (M, 3, 3) (axis: the third column) with the axis
+    through the projection's minimum enclosing circle centre. ``points`` (K, 3) should be in
+    random order.
 
-    Returns costs (M,) and offsets (M, 2) (in the plane of ``frame_from_axis(dir)``).
+    Returns costs (M,) and offsets (M, 2) (in the plane of the frame's first two columns).
     """
-    m = dirs.shape[0]
+    m = frames.shape[0]
+    k = points.shape[0]
     vols = np.empty(m)
     offs = np.empty((m, 2))
     origin = np.zeros(3)
     x = np.zeros(4)
+    w = np.empty((k, 2))
     for i in range(m):
-        rot = frame_from_axis(dirs[i])
-        w = np.ascontiguousarray(points @ np.ascontiguousarray(rot[:, :2]))
-        c, _ = min_circle(w)
-        x[2] = c[0]
-        x[3] = c[1]
+        rot = frames[i]
+        for r in range(k):
+            for t in range(2):
+                w[r, t] = points[r, 0] * rot[0, t] + points[r, 1] * rot[1, t] + points[r, 2] * rot[2, t]
+        circle = _welzl(w)
+        x[2] = circle[0]
+        x[3] = circle[1]
         vols[i] = capsule_solve(points, rot, origin, x, planes)[0]
-        offs[i] = c
+        offs[i, 0] = circle[0]
+        offs[i, 1] = circle[1]
     return vols, offs
 
 
@@ -65,7 +64,7 @@ def principal_axes(points: np.ndarray) -> np.ndarray:
 
 def _capsule_from_x(ps: PointSet, rot0: np.ndarray, x: np.ndarray, planes: np.ndarray) -> Capsule:
     sol = capsule_solve(ps.hull, rot0, np.zeros(3), x, planes)
-    rot = rot0 @ rotvec_matrix(x[0], x[1], 0.0)
+    rot = rotated(rot0, x[0], x[1], 0.0)
     r, e0, e1 = sol[2:5]
     p0 = rot @ np.array([x[2], x[3], e0])
     p1 = rot @ np.array([x[2], x[3], e1])
@@ -87,7 +86,8 @@ def capsule_search(ps: PointSet, planes: np.ndarray | None = None, n_directions:
         frame = frame_from_axis(n)
         dirs.append(frame[:, :2].T)
     dirs = np.ascontiguousarray(np.vstack(dirs))
-    vols, offs = scan_directions(core, dirs, pl)
+    frames = frame_from_axis(dirs)
+    vols, offs = scan_directions(core, frames, pl)
     order = np.argsort(vols)
     chosen: list[int] = []
     for i in order:  # distinct directions only
@@ -98,14 +98,14 @@ def capsule_search(ps: PointSet, planes: np.ndarray | None = None, n_directions:
     step = np.array([0.15, 0.15, 0.05, 0.05])
     best = (np.inf, None, None)
     for i in chosen:
-        rot0 = frame_from_axis(dirs[i])
+        rot0 = np.ascontiguousarray(frames[i])
         x0 = np.array([0.0, 0.0, offs[i, 0], offs[i, 1]])
         x, f, _ = nelder_mead(KIND_CAPSULE, core, rot0, np.zeros(3), x0, step, max_eval, 1e-7, pl)
         if f < best[0]:
             best = (f, rot0, x)
     _, rot0, x = best
     # polish on the whole hull, from the best point in its own frame, smaller steps
-    rot1 = rot0 @ rotvec_matrix(x[0], x[1], 0.0)
+    rot1 = rotated(rot0, x[0], x[1], 0.0)
     x1 = np.array([0.0, 0.0, x[2], x[3]])
     x1, _, _ = nelder_mead(KIND_CAPSULE, ps.hull, rot1, np.zeros(3), x1, step / 5, polish_eval, 1e-8, pl)
     return _capsule_from_x(ps, rot1, x1, pl)

@@ -21,7 +21,62 @@ def mvee(points: np.ndarray, tol: float = 1e-5, max_iter: int = 100000) -> tuple
     return _mvee(np.ascontiguousarray(points, dtype=np.float64), float(tol), int(max_iter))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
+def _inv_small(a: np.ndarray) -> np.ndarray:
+    """Inverse of a small (n, n) matrix (Gauss–Jordan with partial pivoting; a zero pivot is
+    replaced by 1e-300 so that a singular matrix gives huge, not undefined, entries)."""
+    n = a.shape[0]
+    m = a.copy()
+    out = np.eye(n)
+    for col in range(n):
+        piv = col
+        for r in range(col + 1, n):
+            if abs(m[r, col]) > abs(m[piv, col]):
+                piv = r
+        if piv != col:
+            for t in range(n):
+                m[col, t], m[piv, t] = m[piv, t], m[col, t]
+                out[col, t], out[piv, t] = out[piv, t], out[col, t]
+        p = m[col, col]
+        if abs(p) < 1e-300:
+            p = 1e-300
+        for t in range(n):
+            m[col, t] /= p
+            out[col, t] /= p
+        for r in range(n):
+            if r != col:
+                f = m[r, col]
+                if f != 0.0:
+                    for t in range(n):
+                        m[r, t] -= f * m[col, t]
+                        out[r, t] -= f * out[col, t]
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _lifted_inverse(q: np.ndarray, u: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """``X⁻¹`` for the lifted moment matrix ``X = Σ u_i q_i q_iᵀ`` of ``q`` (K, n), weights ``u``
+    (K,); fills ``m`` (K,) with ``m_i = q_iᵀ X⁻¹ q_i``. Returns ``X⁻¹`` (n, n)."""
+    k, n = q.shape
+    x = np.zeros((n, n))
+    for i in range(k):
+        for r in range(n):
+            w = u[i] * q[i, r]
+            for t in range(n):
+                x[r, t] += w * q[i, t]
+    xi = _inv_small(x)
+    for i in range(k):
+        s = 0.0
+        for r in range(n):
+            g = 0.0
+            for t in range(n):
+                g += q[i, t] * xi[t, r]
+            s += g * q[i, r]
+        m[i] = s
+    return xi
+
+
+@njit(cache=True, nogil=True)
 def _mvee(points: np.ndarray, tol: float, max_iter: int) -> tuple[np.ndarray, np.ndarray]:
     """Minimum-volume enclosing ellipsoid of full-dimensional ``points`` (K, d).
 
@@ -31,23 +86,26 @@ def _mvee(points: np.ndarray, tol: float, max_iter: int) -> tuple[np.ndarray, np
     the points at most ``(1 + tol)^(d/2)`` times larger than the optimum.
 
     Returns (center (d,), shape matrix A (d, d)) with the ellipsoid ``(x-c)ᵀ A (x-c) ≤ 1``
-    (the points are inside up to the tolerance; scale it to certify).
+    (the points are inside up to the tolerance; scale it to certify). Scalar loops only (fast to
+    compile; the matrices are at most 4 × 4).
     """
     k, d = points.shape
     n = d + 1
     q = np.ones((k, n))
-    q[:, :d] = points
-    u = np.full(k, 1.0 / k)
-    xi = np.linalg.inv((q * u[:, None]).T @ q)
-    m = np.empty(k)
-    qx = q @ xi
     for i in range(k):
-        m[i] = qx[i] @ q[i]
+        for t in range(d):
+            q[i, t] = points[i, t]
+    u = np.full(k, 1.0 / k)
+    m = np.empty(k)
+    g = np.empty(n)
+    xi = _lifted_inverse(q, u, m)
     for it in range(max_iter):
-        jp = np.argmax(m)
+        jp = 0
         jm = -1
         mmin = np.inf
         for i in range(k):
+            if m[i] > m[jp]:
+                jp = i
             if u[i] > 0.0 and m[i] < mmin:
                 mmin = m[i]
                 jm = i
@@ -66,29 +124,46 @@ def _mvee(points: np.ndarray, tol: float, max_iter: int) -> tuple[np.ndarray, np
             step = (kappa - n) / (n * (kappa - 1.0)) if kappa > 1.0 + 1e-12 else lim
             if step < lim:
                 step = lim
-        u *= 1.0 - step
+        for i in range(k):
+            u[i] *= 1.0 - step
         u[j] += step
         if u[j] < 1e-300:
             u[j] = 0.0
         if it % 200 == 199:  # refresh against drift
-            xi = np.linalg.inv((q * u[:, None]).T @ q)
-            qx = q @ xi
-            for i in range(k):
-                m[i] = qx[i] @ q[i]
+            xi = _lifted_inverse(q, u, m)
             continue
         # X' = (1 - s) X + s q_j q_jᵀ  ->  Sherman–Morrison for X'^-1 and m'
-        g = np.zeros(n)
         for r in range(n):
+            g[r] = 0.0
             for t in range(n):
                 g[r] += xi[r, t] * q[j, t]
         denom = (1.0 - step) + step * kappa
-        xi = (xi - (step / denom) * np.outer(g, g)) / (1.0 - step)
-        qg = q @ g
+        f = step / denom
+        for r in range(n):
+            for t in range(n):
+                xi[r, t] = (xi[r, t] - f * (g[r] * g[t])) / (1.0 - step)
         for i in range(k):
-            m[i] = (m[i] - step * qg[i] * qg[i] / denom) / (1.0 - step)
-    c = points.T @ u
-    cov = (points * u[:, None]).T @ points - np.outer(c, c)
-    a = np.linalg.inv(cov) / d
+            qg = 0.0
+            for t in range(n):
+                qg += q[i, t] * g[t]
+            m[i] = (m[i] - step * qg * qg / denom) / (1.0 - step)
+    c = np.zeros(d)
+    for i in range(k):
+        for t in range(d):
+            c[t] += points[i, t] * u[i]
+    cov = np.zeros((d, d))
+    for i in range(k):
+        for r in range(d):
+            w = points[i, r] * u[i]
+            for t in range(d):
+                cov[r, t] += w * points[i, t]
+    for r in range(d):
+        for t in range(d):
+            cov[r, t] -= c[r] * c[t]
+    a = _inv_small(cov)
+    for r in range(d):
+        for t in range(d):
+            a[r, t] /= d
     return c, a
 
 

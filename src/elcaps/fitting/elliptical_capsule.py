@@ -17,8 +17,8 @@ import math
 
 import numpy as np
 
-from ..geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule
-from ._kernels import KIND_ELLIPTICAL, ecaps_solve, frame_from_axis, nelder_mead, rotvec_matrix
+from ..geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, frame_from_axis
+from ._kernels import KIND_ELLIPTICAL, ecaps_solve, nelder_mead, rotated
 from .capsule import principal_axes
 from .ellipsoid import mvee
 from .prepare import PointSet
@@ -77,7 +77,7 @@ def _starts_from_sections(ps: PointSet, axes: np.ndarray) -> list[tuple[np.ndarr
 def _shape_from_x(ps: PointSet, rot0: np.ndarray, c0: np.ndarray, x: np.ndarray,
                   planes: np.ndarray) -> EllipticalCapsule:
     _, _, a, b, c, e0, e1, ox, oy, _ = ecaps_solve(ps.hull, rot0, c0, x, planes)
-    rot = rot0 @ rotvec_matrix(x[0], x[1], x[2])
+    rot = rotated(rot0, x[0], x[1], x[2])
     center = c0 + rot @ np.array([ox, oy, 0.5 * (e0 + e1)])
     t = ps.tiny
     return EllipticalCapsule(ps.to_world(center), rot, max(a * ps.scale, t), max(b * ps.scale, t),
@@ -113,7 +113,7 @@ def ecaps_search(ps: PointSet, capsule: Capsule | None = None, ellipsoid: Ellips
         if f < best[0]:
             best = (f, rot, c0, x)
     _, rot, c0, x = best
-    rot1 = rot @ rotvec_matrix(x[0], x[1], x[2])
+    rot1 = rotated(np.ascontiguousarray(rot), x[0], x[1], x[2])
     x1 = np.array([0.0, 0.0, 0.0, x[3], x[4], x[5], x[6]])
     x1, _, _ = nelder_mead(KIND_ELLIPTICAL, ps.hull, rot1, c0, x1, _STEP / 4, polish_eval, 1e-8, pl)
     return _shape_from_x(ps, rot1, c0, x1, pl)

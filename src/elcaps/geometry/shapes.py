@@ -85,8 +85,15 @@ def _positive(name: str, value: Any, allow_zero: bool = False) -> float:
 
 
 def frame_from_axis(axis: np.ndarray) -> np.ndarray:
-    """A rotation whose third column is the unit vector ``axis`` (3,) -> (3, 3)."""
+    """A rotation whose third column is the unit vector ``axis``: (3,) -> (3, 3), (M, 3) -> (M, 3, 3)."""
     z = np.asarray(axis, dtype=np.float64)
+    if z.ndim == 2:
+        n2 = np.linalg.norm(z, axis=1, keepdims=True)
+        z = np.where(n2 == 0, np.array([0.0, 0.0, 1.0]), z / np.where(n2 == 0, 1.0, n2))
+        helper = np.where(np.abs(z[:, :1]) < 0.9, np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
+        x2 = np.cross(helper, z)
+        x2 /= np.linalg.norm(x2, axis=1, keepdims=True)
+        return np.ascontiguousarray(np.stack([x2, np.cross(z, x2), z], axis=2))
     n = np.linalg.norm(z)
     z = np.array([0.0, 0.0, 1.0]) if n == 0 else z / n
     helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])

@@ -2,39 +2,46 @@
 
 Usage::
 
-    python benchmarks/cold_start.py [ROBOT ...]        # default: panda
-    python benchmarks/cold_start.py --demo [ROBOT]     # wall time of ``elcaps demo`` (default: talos)
+    python benchmarks/cold_start.py [--repeat N] [ROBOT ...]     # default: panda, N = 1
+    python benchmarks/cold_start.py --demo [--repeat N] [ROBOT]  # ``elcaps demo`` (default: talos)
+    python benchmarks/cold_start.py --warmup [ROBOT]             # ``elcaps warmup``, then the steps
 
 Each robot runs twice in a fresh Python process with the same throw-away cache directory
 (``NUMBA_CACHE_DIR``): the first run starts from an empty cache (cold, as after ``pip install``),
 the second finds what the first compiled (warm). Each run times the four steps a new user meets
 (``fit``, ``Checker(...)``, the first ``distances`` and the first ``in_collision``) and prints
-them side by side, with the cold/warm ratio. Nothing is reused from the caller's own cache.
-With ``--demo``, each of the two processes runs the whole ``elcaps demo`` (its output in a
-throw-away folder) and the wall time of the process is printed.
+them side by side, wall time and the process's CPU time (compiling is single-threaded, so CPU
+time is the figure a loaded machine distorts least), with the cold/warm ratio. With
+``--repeat N`` each of the two runs is made N times (a new empty cache for each cold one) and
+the best is printed. Nothing is reused from the caller's own cache. With ``--demo``, each of the
+two processes runs the whole ``elcaps demo`` (its output in a throw-away folder); wall time and
+the child's CPU time are printed. With ``--warmup``, the first process runs ``elcaps warmup``
+from an empty cache and the second the four steps after it.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
 import time
 
+HEADER = f"{'cold s':>9} {'warm s':>9} {'cold/warm':>10} {'cold CPU':>9} {'warm CPU':>9} {'cold/warm':>10}"
 STEPS = ("import", "load_robot", "fit", "Checker", "first distances", "first in_collision")
 
 _CHILD = r"""
-import json, sys, time
-t = time.perf_counter()
-import elcaps
-times = {"import": time.perf_counter() - t}
+import json, sys, time, warnings
+warnings.simplefilter("ignore")
+times = {}
 def step(name, fn):
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     out = fn()
-    times[name] = time.perf_counter() - t
+    times[name] = (time.perf_counter() - t, time.process_time() - c)
     return out
+elcaps = step("import", lambda: __import__("elcaps"))
 robot = step("load_robot", lambda: elcaps.load_robot(sys.argv[1]))
 body = step("fit", lambda: elcaps.fit(robot))
 checker = step("Checker", lambda: elcaps.Checker(robot, body))
@@ -44,59 +51,108 @@ step("first in_collision", lambda: checker.in_collision(q[1]))
 print(json.dumps(times))
 """
 
+_CLI = "import sys; from elcaps.cli.main import main; sys.exit(main(sys.argv[1:]))"
 
-def run_once(robot: str, cache_dir: str) -> dict[str, float]:
-    """Seconds per step of one fresh process using ``cache_dir`` as numba's cache."""
+
+def run_once(robot: str, cache_dir: str) -> dict[str, tuple[float, float]]:
+    """(wall s, CPU s) per step of one fresh process using ``cache_dir`` as numba's cache."""
     env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
     out = subprocess.run([sys.executable, "-c", _CHILD, robot], env=env, capture_output=True, text=True)
     if out.returncode != 0:
         raise SystemExit(f"cold_start: the child process for {robot} failed:\n{out.stderr}")
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    return {k: tuple(v) for k, v in json.loads(out.stdout.strip().splitlines()[-1]).items()}
 
 
-_DEMO = "import sys; from elcaps.cli.main import main; sys.exit(main(sys.argv[1:]))"
-
-
-def demo_once(robot: str, cache_dir: str, out_dir: str) -> float:
-    """Wall seconds of one fresh process running ``elcaps demo --robot ROBOT``."""
+def cli_once(args: list[str], cache_dir: str) -> tuple[float, float]:
+    """(wall s, CPU s of the child) of one fresh process running ``elcaps ARGS``."""
     env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
-    out = subprocess.run([sys.executable, "-c", _DEMO, "demo", "--robot", robot, "--out", out_dir], env=env,
-                         capture_output=True, text=True)
-    seconds = time.perf_counter() - t
+    out = subprocess.run([sys.executable, "-c", _CLI, *args], env=env, capture_output=True, text=True)
+    wall = time.perf_counter() - t
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if out.returncode != 0:
-        raise SystemExit(f"cold_start: elcaps demo on {robot} failed:\n{out.stderr}")
-    return seconds
+        raise SystemExit(f"cold_start: elcaps {' '.join(args)} failed:\n{out.stderr}")
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu
 
 
-def demo(robot: str) -> None:
-    """Print the cold and warm wall time of ``elcaps demo`` on ``robot``."""
-    with tempfile.TemporaryDirectory(prefix="elcaps-cold-") as cache, \
-            tempfile.TemporaryDirectory(prefix="elcaps-demo-") as out:
-        cold = demo_once(robot, cache, os.path.join(out, "cold"))
-        warm = demo_once(robot, cache, os.path.join(out, "warm"))
-    print(f"\nelcaps demo --robot {robot} (wall time of the process)")
-    print(f"{'cold s':>9} {'warm s':>9} {'cold/warm':>10}")
-    print(f"{cold:>9.1f} {warm:>9.1f} {cold / warm:>10.1f}")
+def _best(runs: list[dict[str, tuple[float, float]]]) -> dict[str, tuple[float, float]]:
+    return {k: (min(r[k][0] for r in runs), min(r[k][1] for r in runs)) for k in runs[0]}
+
+
+def _load() -> str:
+    return "load average " + ", ".join(f"{x:.1f}" for x in os.getloadavg()) + f" on {os.cpu_count()} cores"
+
+
+def _row(name: str, c: tuple[float, float], w: tuple[float, float]) -> str:
+    return (f"{name:<20} {c[0]:>9.2f} {w[0]:>9.3f} {c[0] / max(w[0], 1e-9):>10.1f}"
+            f" {c[1]:>9.2f} {w[1]:>9.3f} {c[1] / max(w[1], 1e-9):>10.1f}")
+
+
+def steps(robot: str, repeat: int) -> None:
+    """Print cold and warm wall / CPU time per step on ``robot`` (best of ``repeat``)."""
+    colds, warms = [], []
+    for _ in range(repeat):
+        with tempfile.TemporaryDirectory(prefix="elcaps-cold-") as cache:
+            colds.append(run_once(robot, cache))
+            warms.append(run_once(robot, cache))
+    cold, warm = _best(colds), _best(warms)
+    print(f"\n{robot} (cold: empty numba cache; warm: second process, same cache; best of {repeat}; {_load()})")
+    print(f"{'step':<20} {HEADER}")
+    for name in STEPS:
+        print(_row(name, cold[name], warm[name]))
+    four = STEPS[2:]
+    tc = (sum(cold[k][0] for k in four), sum(cold[k][1] for k in four))
+    tw = (sum(warm[k][0] for k in four), sum(warm[k][1] for k in four))
+    print(_row("four steps", tc, tw))
+    tc = (sum(v[0] for v in cold.values()), sum(v[1] for v in cold.values()))
+    tw = (sum(v[0] for v in warm.values()), sum(v[1] for v in warm.values()))
+    print(_row("total", tc, tw))
+
+
+def demo(robot: str, repeat: int) -> None:
+    """Print the cold and warm wall / CPU time of ``elcaps demo`` on ``robot`` (best of ``repeat``)."""
+    colds, warms = [], []
+    for _ in range(repeat):
+        with tempfile.TemporaryDirectory(prefix="elcaps-cold-") as cache, \
+                tempfile.TemporaryDirectory(prefix="elcaps-demo-") as out:
+            colds.append(cli_once(["demo", "--robot", robot, "--out", os.path.join(out, "cold")], cache))
+            warms.append(cli_once(["demo", "--robot", robot, "--out", os.path.join(out, "warm")], cache))
+    cold = (min(c[0] for c in colds), min(c[1] for c in colds))
+    warm = (min(w[0] for w in warms), min(w[1] for w in warms))
+    print(f"\nelcaps demo --robot {robot} (process wall time and CPU time; best of {repeat}; {_load()})")
+    print(f"{'':<20} {HEADER}")
+    print(_row("elcaps demo", cold, warm))
+
+
+def after_warmup(robot: str) -> None:
+    """Print ``elcaps warmup`` from an empty cache, then the four steps in a fresh process after it."""
+    with tempfile.TemporaryDirectory(prefix="elcaps-cold-") as cache:
+        wu = cli_once(["warmup"], cache)
+        warm = run_once(robot, cache)
+    print(f"\nelcaps warmup from an empty cache: {wu[0]:.1f} s wall, {wu[1]:.1f} s CPU ({_load()})")
+    print(f"then {robot} in a fresh process (s):")
+    for name in STEPS:
+        print(f"{name:<20} {warm[name][0]:>9.3f} wall {warm[name][1]:>9.3f} CPU")
+    print(f"{'four steps':<20} {sum(warm[k][0] for k in STEPS[2:]):>9.3f} wall")
 
 
 def main(argv: list[str] | None = None) -> None:
-    args = argv if argv is not None else sys.argv[1:]
+    args = list(argv if argv is not None else sys.argv[1:])
+    repeat = 1
+    if "--repeat" in args:
+        i = args.index("--repeat")
+        repeat = int(args[i + 1])
+        del args[i:i + 2]
     if args[:1] == ["--demo"]:
-        demo(args[1] if len(args) > 1 else "talos")
+        demo(args[1] if len(args) > 1 else "talos", repeat)
         return
-    robots = args or ["panda"]
-    for robot in robots:
-        with tempfile.TemporaryDirectory(prefix="elcaps-cold-") as cache:
-            cold = run_once(robot, cache)
-            warm = run_once(robot, cache)
-        print(f"\n{robot} (cold: empty numba cache; warm: second process, same cache)")
-        print(f"{'step':<20} {'cold s':>9} {'warm s':>9} {'cold/warm':>10}")
-        for name in STEPS:
-            c, w = cold[name], warm[name]
-            print(f"{name:<20} {c:>9.2f} {w:>9.3f} {c / max(w, 1e-9):>10.1f}")
-        tc, tw = sum(cold.values()), sum(warm.values())
-        print(f"{'total':<20} {tc:>9.2f} {tw:>9.3f} {tc / max(tw, 1e-9):>10.1f}")
+    if args[:1] == ["--warmup"]:
+        after_warmup(args[1] if len(args) > 1 else "panda")
+        return
+    for robot in args or ["panda"]:
+        steps(robot, repeat)
 
 
 if __name__ == "__main__":

@@ -30,7 +30,8 @@ from collections.abc import Sequence
 from ..errors import ElcapsError
 
 # Subcommand modules, in the order ``elcaps --help`` lists them.
-COMMAND_MODULES = ("demo", "fit", "check", "pairs", "validate", "workspace", "bench", "render", "export", "view")
+COMMAND_MODULES = ("demo", "fit", "check", "pairs", "validate", "workspace", "bench", "render", "export", "view",
+                   "warmup")
 
 EXIT_BAD_INPUT = 2
 EXIT_BROKEN_PIPE = 1

@@ -458,7 +458,7 @@ def nelder_mead(kind: int, points: np.ndarray, rot0: np.ndarray, c0: np.ndarray,
             _affine(xc, centroid, 0.5, xr if fr < values[n] else worst)
             fc = _objective(kind, points, rot0, c0, xc, planes)
             evals += 1
-            if fc < min(fr, values[n]):
+            if fc < fr and fc < values[n]:
                 copy_into(worst, xc)
                 values[n] = fc
             else:

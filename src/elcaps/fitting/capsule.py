@@ -79,13 +79,13 @@ def capsule_search(ps: PointSet, planes: np.ndarray | None = None, n_directions:
     """
     pl = ps.planes(planes)
     core = ps.core
-    dirs = [principal_axes(core), fibonacci_directions(n_directions, True)]
+    dir_sets = [principal_axes(core), fibonacci_directions(n_directions, True)]
     for n in pl[:, :3]:  # axes parallel to each (clearance) plane: the flat side of a capsule faces it
         if abs(np.linalg.norm(n) - 1.0) > 1e-3:
             continue  # a weighted tolerance plane
         frame = frame_from_axis(n)
-        dirs.append(frame[:, :2].T)
-    dirs = np.ascontiguousarray(np.vstack(dirs))
+        dir_sets.append(frame[:, :2].T)
+    dirs = np.ascontiguousarray(np.vstack(dir_sets))
     frames = frame_from_axis(dirs)
     vols, offs = scan_directions(core, frames, pl)
     order = np.argsort(vols)
@@ -96,13 +96,14 @@ def capsule_search(ps: PointSet, planes: np.ndarray | None = None, n_directions:
         if len(chosen) == n_starts:
             break
     step = np.array([0.15, 0.15, 0.05, 0.05])
-    best = (np.inf, None, None)
+    best: tuple[float, np.ndarray, np.ndarray] | None = None
     for i in chosen:
         rot0 = np.ascontiguousarray(frames[i])
         x0 = np.array([0.0, 0.0, offs[i, 0], offs[i, 1]])
         x, f, _ = nelder_mead(KIND_CAPSULE, core, rot0, np.zeros(3), x0, step, max_eval, 1e-7, pl)
-        if f < best[0]:
+        if best is None or f < best[0]:
             best = (f, rot0, x)
+    assert best is not None  # chosen holds at least the best scan direction
     _, rot0, x = best
     # polish on the whole hull, from the best point in its own frame, smaller steps
     rot1 = rotated(rot0, x[0], x[1], 0.0)

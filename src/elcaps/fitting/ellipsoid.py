@@ -100,8 +100,8 @@ def _mvee(points: np.ndarray, tol: float, max_iter: int) -> tuple[np.ndarray, np
     g = np.empty(n)
     xi = _lifted_inverse(q, u, m)
     for it in range(max_iter):
-        jp = 0
-        jm = -1
+        jp: int = 0
+        jm: int = -1
         mmin = np.inf
         for i in range(k):
             if m[i] > m[jp]:

@@ -106,12 +106,13 @@ def ecaps_search(ps: PointSet, capsule: Capsule | None = None, ellipsoid: Ellips
     core = ps.core
     values = [ecaps_solve(core, rot, c0, x, pl)[0] for rot, c0, x in starts]
     order = np.argsort(values)[:n_starts]
-    best = (np.inf, None, None, None)
+    best: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
     for i in order:
         rot, c0, x0 = starts[i]
         x, f, _ = nelder_mead(KIND_ELLIPTICAL, core, np.ascontiguousarray(rot), c0, x0, _STEP, max_eval, 1e-7, pl)
-        if f < best[0]:
+        if best is None or f < best[0]:
             best = (f, rot, c0, x)
+    assert best is not None  # there is always the principal-axis start
     _, rot, c0, x = best
     rot1 = rotated(np.ascontiguousarray(rot), x[0], x[1], x[2])
     x1 = np.array([0.0, 0.0, 0.0, x[3], x[4], x[5], x[6]])

@@ -1,0 +1,58 @@
+"""``elcaps warmup`` fills numba's cache: a second process (another robot) compiles nothing."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from elcaps.cli import warmup
+from elcaps.cli.main import main
+
+_CLI = "import sys; from elcaps.cli.main import main; sys.exit(main(sys.argv[1:]))"
+
+
+def _warmup(cache, robot: str, cwd) -> dict:
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
+    proc = subprocess.run([sys.executable, "-c", _CLI, "warmup", "--robot", robot, "--json"], env=env, cwd=cwd,
+                          capture_output=True, text=True, timeout=3000)
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.slow
+def test_warmup_fills_the_cache_for_every_robot(tmp_path):
+    cache = tmp_path / "numba-cache"
+    first = _warmup(cache, "panda", tmp_path)
+    assert first["compiled"] > 50 and str(cache) in first["cache"]
+    assert [s["step"] for s in first["steps"]][1].startswith("fit")
+    assert any(cache.rglob("*.nbi")), "no index file written into NUMBA_CACHE_DIR"
+    second = _warmup(cache, "ur5", tmp_path)  # another robot: the kernels depend on types only
+    assert second["compiled"] == 0, [s for s in second["steps"] if s["compiled"]]
+    assert second["loaded"] > 50
+
+
+def test_kernel_counts_see_the_fitter_and_checker_kernels():
+    import elcaps.check.kernels
+    import elcaps.fitting._kernels  # noqa: F401
+
+    names = {d.py_func.__qualname__ for d in warmup._dispatchers()}
+    assert {"nelder_mead", "distances_batch", "packed_in_collision"} <= names
+    compiled, loaded = warmup.kernel_counts()
+    assert compiled >= 0 and loaded >= 0
+
+
+def test_cache_location_names_numba_cache_dir(monkeypatch):
+    monkeypatch.setenv("NUMBA_CACHE_DIR", "/some/where")
+    assert warmup.cache_location().startswith("NUMBA_CACHE_DIR=/some/where")
+    monkeypatch.delenv("NUMBA_CACHE_DIR")
+    assert warmup.cache_location().startswith("beside the package")
+
+
+def test_unknown_robot_is_one_line_exit_2(capsys):
+    assert main(["warmup", "--robot", "no-such-robot"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no-such-robot" in err[0]

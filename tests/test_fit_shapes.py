@@ -289,3 +289,47 @@ def test_half_spaces_are_kept_where_possible():
     for s in kept:
         covered |= s.contains(pts)
     assert bool(np.all(covered))
+
+
+# -- the scalar kernels against numpy references ---------------------------------------------------
+@pytest.mark.parametrize("seed", range(3))
+def test_scalar_kernels_match_numpy(seed):
+    from elcaps.fitting._kernels import rotated, rotvec_matrix
+    from elcaps.fitting.ellipsoid import _inv_small
+    from elcaps.fitting.sphere import _ball3, _ball4, min_circle
+
+    rng = np.random.default_rng(seed)
+    for n in (3, 4):  # Khachiyan's lifted moment matrices are 3 x 3 (ellipses) or 4 x 4
+        a = rng.normal(size=(n, n)) + n * np.eye(n)
+        np.testing.assert_allclose(_inv_small(a), np.linalg.inv(a), rtol=1e-12, atol=1e-12)
+    p = rng.normal(size=(4, 3))
+    c = np.empty(3)
+    r2 = _ball4(p, 0, 1, 2, 3, c)  # circumsphere: every point at the same distance
+    np.testing.assert_allclose(np.sum((p - c) ** 2, axis=1), r2, rtol=1e-10)
+    r2 = _ball3(p, 0, 1, 2, c)  # circumcircle: centre in the points' plane, equidistant
+    np.testing.assert_allclose(np.sum((p[:3] - c) ** 2, axis=1), r2, rtol=1e-10)
+    assert abs(np.cross(p[1] - p[0], p[2] - p[0]) @ (c - p[0])) < 1e-10
+    rot0 = Rotation.random(random_state=seed).as_matrix()
+    rv = rng.normal(size=3)
+    np.testing.assert_allclose(rotvec_matrix(*rv), Rotation.from_rotvec(rv).as_matrix(), atol=1e-14)
+    np.testing.assert_allclose(rotated(rot0, *rv), rot0 @ Rotation.from_rotvec(rv).as_matrix(), atol=1e-14)
+    w = rng.normal(size=(50, 2))
+    center, radius = min_circle(w)
+    ref = minimize(lambda x: np.linalg.norm(w - x, axis=1).max(), w.mean(axis=0), method="Nelder-Mead",
+                   options={"xatol": 1e-10, "fatol": 1e-12, "maxiter": 20000})
+    assert np.linalg.norm(w - center, axis=1).max() <= radius * (1 + 1e-12)
+    assert radius <= ref.fun * (1 + 1e-9)
+
+
+def test_frame_from_axis_batches_like_single_axes():
+    from elcaps.geometry.shapes import frame_from_axis
+
+    axes = np.vstack([np.random.default_rng(0).normal(size=(20, 3)), np.eye(3), [[0.0, 0.0, 0.0]]])
+    frames = frame_from_axis(axes)
+    assert frames.shape == (24, 3, 3) and frames.flags.c_contiguous
+    for axis, frame in zip(axes, frames, strict=True):
+        np.testing.assert_allclose(frame, frame_from_axis(axis), atol=1e-15)
+        np.testing.assert_allclose(frame.T @ frame, np.eye(3), atol=1e-14)
+        assert np.linalg.det(frame) > 0
+        if np.linalg.norm(axis) > 0:
+            np.testing.assert_allclose(frame[:, 2], axis / np.linalg.norm(axis), atol=1e-15)

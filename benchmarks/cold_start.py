@@ -93,10 +93,12 @@ def _row(name: str, c: tuple[float, float], w: tuple[float, float]) -> str:
 def steps(robot: str, repeat: int) -> None:
     """Print cold and warm wall / CPU time per step on ``robot`` (best of ``repeat``)."""
     colds, warms = [], []
-    for _ in range(repeat):
+    for i in range(repeat):
         with tempfile.TemporaryDirectory(prefix="elcaps-cold-") as cache:
             colds.append(run_once(robot, cache))
             warms.append(run_once(robot, cache))
+        print(f"run {i + 1}/{repeat}: cold {json.dumps(colds[-1])}; warm {json.dumps(warms[-1])}", file=sys.stderr,
+              flush=True)
     cold, warm = _best(colds), _best(warms)
     print(f"\n{robot} (cold: empty numba cache; warm: second process, same cache; best of {repeat}; {_load()})")
     print(f"{'step':<20} {HEADER}")
@@ -119,6 +121,8 @@ def demo(robot: str, repeat: int) -> None:
                 tempfile.TemporaryDirectory(prefix="elcaps-demo-") as out:
             colds.append(cli_once(["demo", "--robot", robot, "--out", os.path.join(out, "cold")], cache))
             warms.append(cli_once(["demo", "--robot", robot, "--out", os.path.join(out, "warm")], cache))
+        print(f"run {len(colds)}/{repeat}: cold {colds[-1]}, warm {warms[-1]} (wall s, CPU s)", file=sys.stderr,
+              flush=True)
     cold = (min(c[0] for c in colds), min(c[1] for c in colds))
     warm = (min(w[0] for w in warms), min(w[1] for w in warms))
     print(f"\nelcaps demo --robot {robot} (process wall time and CPU time; best of {repeat}; {_load()})")

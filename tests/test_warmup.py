@@ -32,7 +32,7 @@ def test_warmup_fills_the_cache_for_every_robot(tmp_path):
     assert any(cache.rglob("*.nbi")), "no index file written into NUMBA_CACHE_DIR"
     second = _warmup(cache, "ur5", tmp_path)  # another robot: the kernels depend on types only
     assert second["compiled"] == 0, [s for s in second["steps"] if s["compiled"]]
-    assert second["loaded"] > 50
+    assert second["loaded"] >= 10  # the kernels called from Python (their callees come with them)
 
 
 def test_kernel_counts_see_the_fitter_and_checker_kernels():

@@ -37,12 +37,13 @@ def test_warmup_fills_the_cache_for_every_robot(tmp_path):
 
 def test_kernel_counts_see_the_fitter_and_checker_kernels():
     import elcaps.check.kernels
-    import elcaps.fitting._kernels  # noqa: F401
+    import elcaps.fitting._kernels
 
     names = {d.py_func.__qualname__ for d in warmup._dispatchers()}
     assert {"nelder_mead", "distances_batch", "packed_in_collision"} <= names
-    compiled, loaded = warmup.kernel_counts()
-    assert compiled >= 0 and loaded >= 0
+    elcaps.fitting._kernels.rotvec_matrix(0.1, 0.2, 0.3)  # compiled or loaded now, if not before
+    compiled, loaded = warmup.kernel_counts()  # every overload was either compiled or loaded
+    assert compiled + loaded == sum(len(d.overloads) for d in warmup._dispatchers()) >= 1
 
 
 def test_cache_location_names_numba_cache_dir(monkeypatch):

@@ -74,7 +74,7 @@ def as_points(points: object) -> np.ndarray:
     if arr.ndim == 1 and arr.shape == (3,):
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] == 0:
-        raise InvalidValueError("points shape", tuple(np.shape(points)), "(K, 3) with K >= 1")
+        raise InvalidValueError("points shape", tuple(arr.shape), "(K, 3) with K >= 1")
     if not np.all(np.isfinite(arr)):
         raise InvalidValueError("points", "non-finite values", "finite coordinates")
     return np.ascontiguousarray(arr)

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 from collections.abc import Iterable
+from typing import cast
 
 import numpy as np
 
 from ..errors import InvalidValueError
-from ..geometry.shapes import KIND_NAMES, Shape
+from ..geometry.shapes import KIND_NAMES, Capsule, Ellipsoid, Shape
 from .capsule import capsule_search
 from .ellipsoid import ellipsoid_search
 from .elliptical_capsule import ecaps_search
@@ -50,7 +51,8 @@ def fit_kinds(points: np.ndarray, kinds: Iterable[str], planes: np.ndarray | Non
         if "ellipsoid" in wanted:
             out["ellipsoid"] = ell
     if "elliptical_capsule" in wanted:
-        out["elliptical_capsule"] = enclose(ecaps_search(ps, cap, ell, planes), ps.points)
+        found = ecaps_search(ps, cast(Capsule | None, cap), cast(Ellipsoid | None, ell), planes)
+        out["elliptical_capsule"] = enclose(found, ps.points)
     return out
 
 

@@ -62,8 +62,8 @@ def enclose(shape: Shape, points: np.ndarray) -> Shape:
 
 def support_many(shape: Shape, dirs: np.ndarray) -> np.ndarray:
     """Support points (M, 3) of ``shape`` for each direction of ``dirs`` (M, 3)."""
-    center, rot, radii, half = shape._frame()
-    radii = np.asarray(radii, dtype=np.float64)
+    center, rot, semi_axes, half = shape._frame()
+    radii = np.asarray(semi_axes, dtype=np.float64)
     local = dirs @ rot
     scaled = local * radii
     n = np.linalg.norm(scaled, axis=1, keepdims=True)

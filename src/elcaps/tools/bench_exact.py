@@ -5,6 +5,7 @@ configurations and on configurations free on the meshes."""
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 from typing import TYPE_CHECKING, Any
 
 import numba
@@ -65,8 +66,9 @@ def run_exact_benchmark(robot: Robot, body: BodyModel, mode: str, samples: int =
     shapes_only = Checker(robot, body)
     verdict = checker if mode == "meshes" else Checker(robot, body, exact="meshes")
     say(f"up to {free_samples} configurations free on the meshes (the 'meshes' tier: coal's verdict)")
-    found, drawn, draw = [], 0, 0
-    while sum(map(len, found)) < free_samples and drawn < max_draws:
+    found: list[np.ndarray] = []
+    drawn, draw = 0, 0
+    while sum(len(f) for f in found) < free_samples and drawn < max_draws:
         draw += 1
         batch_q = robot.random_configurations(samples, seed=seed + draw)
         drawn += len(batch_q)
@@ -88,7 +90,7 @@ def run_exact_benchmark(robot: Robot, body: BodyModel, mode: str, samples: int =
         rows.append({"name": f"coal meshes computeCollisions (stop at first), 1 thread [{kind}]",
                      "us_per_config": coal_us[kind], "configs": len(sub), "speedup": 1.0})
         say(f"elcaps in_collision, exact={mode}, batch of {len(batch_q)} ({kind})")
-        t_exact = best_time(lambda bq=batch_q: checker.in_collision(bq), repeat=2 if mode == "meshes" else 3)[0]
+        t_exact = best_time(partial(checker.in_collision, batch_q), repeat=2 if mode == "meshes" else 3)[0]
         us = t_exact / len(batch_q) * 1e6
         rows.append({"name": f"elcaps Checker.in_collision exact={mode}, batch ({threads} threads) [{kind}]",
                      "us_per_config": us, "configs": len(batch_q), "speedup": coal_us[kind] / us})
@@ -99,11 +101,11 @@ def run_exact_benchmark(robot: Robot, body: BodyModel, mode: str, samples: int =
         fused_hit = fused(checker, batch_q)
         checks[f"{kind}_fused_equals_checker"] = bool(np.array_equal(
             fused_hit, np.asarray(checker.in_collision(batch_q), dtype=bool)))
-        t_fused = best_time(lambda bq=batch_q, fn=fused: fn(checker, bq), repeat=3 if mode == "hulls" else 2)[0]
+        t_fused = best_time(partial(fused, checker, batch_q), repeat=3 if mode == "hulls" else 2)[0]
         us = t_fused / len(batch_q) * 1e6
         rows.append({"name": f"elcaps exact={mode} fused pass (check.overlap.{fused.__name__}) [{kind}]",
                      "us_per_config": us, "configs": len(batch_q), "speedup": coal_us[kind] / us})
-        t_shapes = best_time(lambda bq=batch_q: shapes_only.in_collision(bq), repeat=3)[0]
+        t_shapes = best_time(partial(shapes_only.in_collision, batch_q), repeat=3)[0]
         rows.append({"name": f"elcaps in_collision shapes alone, batch ({threads} threads) [{kind}]",
                      "us_per_config": t_shapes / len(batch_q) * 1e6, "configs": len(batch_q),
                      "speedup": coal_us[kind] / (t_shapes / len(batch_q) * 1e6)})

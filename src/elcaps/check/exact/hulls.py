@@ -106,7 +106,11 @@ def build_hulls(robot: Robot) -> Hulls:
     Hulls with ``G`` = the number of geometry objects of the links in ``robot.links``.
     """
     ids = [g for link in robot.links for g in robot.geometry_ids(link)]
-    blocks, joints, centers, radii, nbrs = [], [], [], [], []
+    blocks: list[np.ndarray] = []
+    joints: list[int] = []
+    centers: list[np.ndarray] = []
+    radii: list[float] = []
+    nbrs: list[np.ndarray] = []
     base = 0
     for gid in ids:
         obj = robot.collision_model.geometryObjects[gid]

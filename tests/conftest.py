@@ -26,3 +26,14 @@ def data_dir() -> Path:
 def load_cached():
     """``load_cached(name)``: a Robot loaded once per session (do not mutate it)."""
     return _load
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    """A Dask LocalCluster of two worker processes (one thread each), with elcaps' worker environment."""
+    distributed = pytest.importorskip("distributed")
+    from elcaps.scale.runner import WORKER_ENV
+
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
+                                  env=dict(WORKER_ENV)) as c:
+        yield c

@@ -9,7 +9,6 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 import elcaps
@@ -18,9 +17,11 @@ from elcaps.robot.files import shipped_model_path
 from elcaps.robot.structure import all_pairs
 from elcaps.scale import PairSamplingJob, ValidationJob, make_shards, run, shard_seed
 from elcaps.scale.jobs import histogram_percentile
-from elcaps.scale.runner import WORKER_ENV
+from scale_helpers import coal_counts
 
 distributed = pytest.importorskip("distributed")
+
+
 cloudpickle = pytest.importorskip("cloudpickle")
 # The fault-injecting job below is defined here: ship it to the workers by value.
 cloudpickle.register_pickle_by_value(sys.modules[__name__])
@@ -34,32 +35,6 @@ def panda():
         warnings.simplefilter("ignore")
         robot = elcaps.load_robot("panda")
     return robot, elcaps.Checker(robot, elcaps.BodyModel.load(shipped_model_path("panda")))
-
-
-@pytest.fixture(scope="module")
-def cluster():
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
-                                  env=dict(WORKER_ENV)) as c:
-        yield c
-
-
-def coal_counts(robot, pairs, Q):
-    """(N, P) link-pair collisions from pin.computeCollisions on the meshes, pairs added here."""
-    gm = robot.collision_model.copy()
-    gm.removeAllCollisionPairs()
-    owner = []
-    for k, (a, b) in enumerate(pairs):
-        for ga in robot.geometry_ids(a):
-            for gb in robot.geometry_ids(b):
-                gm.addCollisionPair(pin.CollisionPair(int(ga), int(gb)))
-                owner.append(k)
-    gd, data = pin.GeometryData(gm), robot.model.createData()
-    hits = np.zeros((len(Q), len(pairs)), dtype=bool)
-    for i, q in enumerate(Q):
-        pin.computeCollisions(robot.model, data, gm, gd, q, False)
-        for g, result in enumerate(gd.collisionResults):
-            hits[i, owner[g]] |= result.isCollision()
-    return hits
 
 
 @pytest.fixture(scope="module")

@@ -5,13 +5,10 @@ byte-identical SRDF."""
 from __future__ import annotations
 
 import json
-import os
 import sys
 import warnings
-from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 import elcaps
@@ -21,9 +18,11 @@ from elcaps.errors import InvalidValueError
 from elcaps.robot.files import shipped_model_path
 from elcaps.robot.structure import all_pairs
 from elcaps.scale import make_shards, run
-from elcaps.scale.runner import WORKER_ENV
+from scale_helpers import KillFirstShard, coal_counts
 
 distributed = pytest.importorskip("distributed")
+
+
 cloudpickle = pytest.importorskip("cloudpickle")
 cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the fault plugin below goes to the workers
 
@@ -35,32 +34,6 @@ def panda():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return elcaps.load_robot("panda")
-
-
-@pytest.fixture(scope="module")
-def cluster():
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
-                                  env=dict(WORKER_ENV)) as c:
-        yield c
-
-
-def coal_counts(robot, pairs, Q):
-    """(N, P) link-pair collisions from pin.computeCollisions on the meshes (the independent reference)."""
-    gm = robot.collision_model.copy()
-    gm.removeAllCollisionPairs()
-    owner = []
-    for k, (a, b) in enumerate(pairs):
-        for ga in robot.geometry_ids(a):
-            for gb in robot.geometry_ids(b):
-                gm.addCollisionPair(pin.CollisionPair(int(ga), int(gb)))
-                owner.append(k)
-    gd, data = pin.GeometryData(gm), robot.model.createData()
-    hits = np.zeros((len(Q), len(pairs)), dtype=bool)
-    for i, q in enumerate(Q):
-        pin.computeCollisions(robot.model, data, gm, gd, q, False)
-        for g, result in enumerate(gd.collisionResults):
-            hits[i, owner[g]] |= result.isCollision()
-    return hits
 
 
 def shard_configurations(robot, samples=SAMPLES, shard=SHARD, seed=SEED):
@@ -106,21 +79,6 @@ def test_the_shapes_oracle_on_workers_is_the_checkers(panda, cluster):
     expected = shape_collisions(panda, body, pairs, shard_configurations(panda)).sum(0)
     assert [there.collisions(p) for p in pairs] == [int(k) for k in expected]
     assert there.to_dict() == here.to_dict()
-
-
-@dataclass
-class KillFirstShard(distributed.WorkerPlugin):
-    """The worker process dies (os._exit) when it starts the first shard that finds the flag file."""
-
-    flag: str
-
-    def transition(self, key, start, finish, **kwargs):
-        if finish == "executing" and "elcaps-shard" in str(key):
-            try:
-                os.remove(self.flag)  # atomic: exactly one shard claims the flag
-            except FileNotFoundError:
-                return
-            os._exit(1)
 
 
 def test_a_killed_worker_writes_the_identical_srdf(panda, in_process, cluster, tmp_path):

@@ -5,10 +5,8 @@ checks against a brute force: Pinocchio FK in a loop and coal on the shapes)."""
 from __future__ import annotations
 
 import json
-import os
 import sys
 import warnings
-from dataclasses import dataclass
 
 import numpy as np
 import pytest
@@ -19,9 +17,11 @@ from elcaps.paper.workspace import arm_workspace
 from elcaps.paper.workspace_job import sharded_workspace, workspace_job
 from elcaps.robot.model import load_robot
 from elcaps.scale import run
-from elcaps.scale.runner import WORKER_ENV
+from scale_helpers import KillFirstShard
 
 distributed = pytest.importorskip("distributed")
+
+
 cloudpickle = pytest.importorskip("cloudpickle")
 cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the fault plugin below goes to the workers
 
@@ -49,13 +49,6 @@ def reference(humanoid):
     return arm_workspace(robot, bodies, joints, tip, elbow, STEP, q0=robot.neutral())
 
 
-@pytest.fixture(scope="module")
-def cluster():
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
-                                  env=dict(WORKER_ENV)) as c:
-        yield c
-
-
 def same(a, b):
     sa, sb = a.summary(), b.summary()
     sa.pop("seconds")
@@ -78,21 +71,6 @@ def test_one_and_two_workers_give_arm_workspace(humanoid, reference, cluster):
     for where in ({"workers": 1}, {"scheduler": cluster.scheduler_address}):
         result, _ = call(humanoid, shard_size=SHARD, **where)
         same(result, reference)
-
-
-@dataclass
-class KillFirstShard(distributed.WorkerPlugin):
-    """The worker process dies (os._exit) when it starts the first shard that finds the flag file."""
-
-    flag: str
-
-    def transition(self, key, start, finish, **kwargs):
-        if finish == "executing" and "elcaps-shard" in str(key):
-            try:
-                os.remove(self.flag)  # atomic: exactly one shard claims the flag
-            except FileNotFoundError:
-                return
-            os._exit(1)
 
 
 def test_a_killed_worker_gives_arm_workspace(humanoid, reference, cluster, tmp_path):

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...errors import InvalidValueError
-from ..shapes import Shape
+from ..shapes import CAPSULE, P_A, Shape
 from .kernels import paper_defined, signed_distance, signed_distance_value
 from .paper import P_SECTIONS, Q_SECTIONS, paper_details
 
@@ -134,7 +134,7 @@ def _paper(ka: int, pa: np.ndarray, kb: int, pb: np.ndarray) -> PaperContact:
     kp, pp, kq, pq = (kb, pb, ka, pa) if swap else (ka, pa, kb, pb)
     r = paper_details(kp, pp, kq, pq)
     collision, dist, case, step, pc, pt, pbt, d_c, d_t, d_b, e0, e1 = r
-    dm = pp[12] + pq[12] if kq == 1 else pp[12]
+    dm = pp[P_A] + pq[P_A] if kq == CAPSULE else pp[P_A]
     names = ("cylinder", "top", "bottom")
     if kp == 0:
         crit: dict = {"p_c": None, "p_t": None, "p_b": None}

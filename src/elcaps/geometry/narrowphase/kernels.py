@@ -32,6 +32,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ..shapes import P_A, P_B, P_C, P_HALF
 from .ellipse import closest_point_ellipsoid
 from .epa import epa
 from .gjk import gjk, gjk_overlap
@@ -59,7 +60,7 @@ def _finish(cax, cay, caz, cbx, cby, cbz, ra, rb, fx, fy, fz, wa, wb, normal):
 
 @njit(cache=True, error_model="numpy")
 def _sphere_sphere(pa, pb, wa, wb, normal):
-    return _finish(pa[0], pa[1], pa[2], pb[0], pb[1], pb[2], pa[12], pb[12], 0.0, 0.0, 1.0,
+    return _finish(pa[0], pa[1], pa[2], pb[0], pb[1], pb[2], pa[P_A], pb[P_A], 0.0, 0.0, 1.0,
                    wa, wb, normal)
 
 
@@ -68,7 +69,7 @@ def _sphere_capsule(pa, pb, wa, wb, normal):
     qx, qy, qz, dx, dy, dz = axis_segment(pb)
     t = point_segment_param(pa[0], pa[1], pa[2], qx, qy, qz, dx, dy, dz)
     fx, fy, fz = any_perpendicular(pb[5], pb[8], pb[11])
-    return _finish(pa[0], pa[1], pa[2], qx + t * dx, qy + t * dy, qz + t * dz, pa[12], pb[12],
+    return _finish(pa[0], pa[1], pa[2], qx + t * dx, qy + t * dy, qz + t * dz, pa[P_A], pb[P_A],
                    fx, fy, fz, wa, wb, normal)
 
 
@@ -87,7 +88,7 @@ def _capsule_capsule(pa, pb, wa, wb, normal):
     else:
         fx, fy, fz = any_perpendicular(pa[5], pa[8], pa[11])
     return _finish(p0x + s * d1x, p0y + s * d1y, p0z + s * d1z,
-                   q0x + t * d2x, q0y + t * d2y, q0z + t * d2z, pa[12], pb[12], fx, fy, fz,
+                   q0x + t * d2x, q0y + t * d2y, q0z + t * d2z, pa[P_A], pb[P_A], fx, fy, fz,
                    wa, wb, normal)
 
 
@@ -98,7 +99,7 @@ def _sphere_ellipsoid(pa, pb, wa, wb, normal):
     y0 = pb[3] * rx + pb[6] * ry + pb[9] * rz
     y1 = pb[4] * rx + pb[7] * ry + pb[10] * rz
     y2 = pb[5] * rx + pb[8] * ry + pb[11] * rz
-    a, b, c = pb[12], pb[13], pb[14]
+    a, b, c = pb[P_A], pb[P_B], pb[P_C]
     x0, x1, x2, sd = closest_point_ellipsoid(a, b, c, y0, y1, y2)
     g0, g1, g2 = x0 / (a * a), x1 / (b * b), x2 / (c * c)
     gn = math.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
@@ -108,7 +109,7 @@ def _sphere_ellipsoid(pa, pb, wa, wb, normal):
     ny = -(pb[6] * g0 + pb[7] * g1 + pb[8] * g2)
     nz = -(pb[9] * g0 + pb[10] * g1 + pb[11] * g2)
     normal[0], normal[1], normal[2] = nx, ny, nz
-    ra = pa[12]
+    ra = pa[P_A]
     wa[0], wa[1], wa[2] = pa[0] + ra * nx, pa[1] + ra * ny, pa[2] + ra * nz
     wb[0] = pb[0] + pb[3] * x0 + pb[4] * x1 + pb[5] * x2
     wb[1] = pb[1] + pb[6] * x0 + pb[7] * x1 + pb[8] * x2
@@ -149,8 +150,8 @@ def _gjk_epa(kind_a, pa, kind_b, pb, wa, wb, normal):
     """GJK (separated cores) or EPA (intersecting cores) with radii of sphere/capsule cores."""
     core_a = kind_a <= CAPSULE
     core_b = kind_b <= CAPSULE
-    ra = pa[12] if core_a else 0.0
-    rb = pb[12] if core_b else 0.0
+    ra = pa[P_A] if core_a else 0.0
+    rb = pb[P_A] if core_b else 0.0
     inter, d, _ = gjk(pa, core_a, pb, core_b, wa, wb)
     if not inter:
         nx, ny, nz = (wb[0] - wa[0]) / d, (wb[1] - wa[1]) / d, (wb[2] - wa[2]) / d
@@ -219,7 +220,7 @@ def capsule_capsule_value(pa, pb) -> float:
     ex = p0x + s * d1x - q0x - t * d2x
     ey = p0y + s * d1y - q0y - t * d2y
     ez = p0z + s * d1z - q0z - t * d2z
-    return math.sqrt(ex * ex + ey * ey + ez * ez) - pa[12] - pb[12]
+    return math.sqrt(ex * ex + ey * ey + ez * ez) - pa[P_A] - pb[P_A]
 
 
 @njit(cache=True, error_model="numpy")
@@ -243,8 +244,8 @@ def _value_general(kind_a, ta, kind_b, tb, newton_failed=False) -> float:
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _as_tuple(p):
-    return (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12], p[13],
-            p[14], p[15])
+    return (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[P_A], p[P_B],
+            p[P_C], p[P_HALF])
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -306,13 +307,13 @@ def general_value_bounded(kind_a, pa, kind_b, pb, bound) -> float:
 def _inside(p, x, y, z) -> bool:
     """Whether the point lies strictly inside the packed shape ``p`` (any kind)."""
     rx, ry, rz = x - p[0], y - p[1], z - p[2]
-    y0 = (p[3] * rx + p[6] * ry + p[9] * rz) / p[12]
-    y1 = (p[4] * rx + p[7] * ry + p[10] * rz) / p[13]
-    y2 = max(abs(p[5] * rx + p[8] * ry + p[11] * rz) - p[15], 0.0)
+    y0 = (p[3] * rx + p[6] * ry + p[9] * rz) / p[P_A]
+    y1 = (p[4] * rx + p[7] * ry + p[10] * rz) / p[P_B]
+    y2 = max(abs(p[5] * rx + p[8] * ry + p[11] * rz) - p[P_HALF], 0.0)
     if y2 > 0.0:
-        if not p[14] > 0.0:
+        if not p[P_C] > 0.0:
             return False  # (c > 0 for valid shapes; guards the division)
-        y2 /= p[14]
+        y2 /= p[P_C]
     return y0 * y0 + y1 * y1 + y2 * y2 < 1.0
 
 
@@ -391,7 +392,7 @@ def _overlap_general(kind_a, ta, kind_b, tb) -> bool:
         pb[k] = tb[k]
     core_a = kind_a <= CAPSULE
     core_b = kind_b <= CAPSULE
-    margin = (pa[12] if core_a else 0.0) + (pb[12] if core_b else 0.0)
+    margin = (pa[P_A] if core_a else 0.0) + (pb[P_A] if core_b else 0.0)
     return gjk_overlap(pa, core_a, pb, core_b, margin)
 
 

@@ -27,6 +27,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ..shapes import P_A, P_B, P_C, P_HALF
 from .segment import axis_segment
 from .segment import segment_segment_params as _seg_params  # (the one segment–segment kernel)
 
@@ -41,9 +42,9 @@ def _ell(p, nx, ny, nz):
     l0 = p[3] * nx + p[6] * ny + p[9] * nz
     l1 = p[4] * nx + p[7] * ny + p[10] * nz
     l2 = p[5] * nx + p[8] * ny + p[11] * nz
-    s0 = p[12] * p[12] * l0
-    s1 = p[13] * p[13] * l1
-    s2 = p[14] * p[14] * l2
+    s0 = p[P_A] * p[P_A] * l0
+    s1 = p[P_B] * p[P_B] * l1
+    s2 = p[P_C] * p[P_C] * l2
     sig = math.sqrt(s0 * l0 + s1 * l1 + s2 * l2)
     isig = 1.0 / sig
     ex = (p[3] * s0 + p[4] * s1 + p[5] * s2) * isig
@@ -61,7 +62,7 @@ def _tangent_hess(p, sig, ex, ey, ez, t1x, t1y, t1z, t2x, t2y, t2z):
     w0 = p[3] * t2x + p[6] * t2y + p[9] * t2z
     w1 = p[4] * t2x + p[7] * t2y + p[10] * t2z
     w2 = p[5] * t2x + p[8] * t2y + p[11] * t2z
-    a2, b2, c2 = p[12] * p[12], p[13] * p[13], p[14] * p[14]
+    a2, b2, c2 = p[P_A] * p[P_A], p[P_B] * p[P_B], p[P_C] * p[P_C]
     e1 = ex * t1x + ey * t1y + ez * t1z
     e2 = ex * t2x + ey * t2y + ez * t2z
     isig = 1.0 / sig
@@ -77,7 +78,7 @@ def separation_bound(pa, pb, nx, ny, nz) -> float:
     la, siga, _, _, _ = _ell(pa, nx, ny, nz)
     lb, sigb, _, _, _ = _ell(pb, nx, ny, nz)
     return ((pb[0] - pa[0]) * nx + (pb[1] - pa[1]) * ny + (pb[2] - pa[2]) * nz
-            - pa[15] * abs(la) - pb[15] * abs(lb) - siga - sigb)
+            - pa[P_HALF] * abs(la) - pb[P_HALF] * abs(lb) - siga - sigb)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -126,7 +127,7 @@ def newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b):
     Newton moves towards the penetration witnesses, which often lie inside the other shape.
     """
     dx, dy, dz = pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]
-    hla, hlb = pa[15], pb[15]
+    hla, hlb = pa[P_HALF], pb[P_HALF]
     zax, zay, zaz = pa[5], pa[8], pa[11]
     zbx, zby, zbz = pb[5], pb[8], pb[11]
     if hla <= 0.0:
@@ -306,7 +307,7 @@ def newton_flat_caps(pa, pb):
     r = (False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0)
     for side in range(2):
         p = pa if side == 0 else pb
-        if not (p[15] > 0.0 and p[14] < FLAT_CAP * min(p[12], p[13])):
+        if not (p[P_HALF] > 0.0 and p[P_C] < FLAT_CAP * min(p[P_A], p[P_B])):
             continue
         zx, zy, zz = p[5], p[8], p[11]
         g = 1.0 if zx * dx + zy * dy + zz * dz >= 0.0 else -1.0

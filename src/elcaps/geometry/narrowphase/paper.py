@@ -50,6 +50,7 @@ import math
 
 from numba import njit
 
+from ..shapes import P_A, P_B, P_C, P_HALF
 from .ellipse import closest_point_ellipse, closest_point_ellipsoid
 
 NAN = math.nan
@@ -61,7 +62,7 @@ Q_SECTIONS = ("cylinder", "top q0", "bottom q1")
 @njit(cache=True, error_model="numpy")
 def _local(pq, x, y, z):
     """Coordinates of (x, y, z) in Q's frame with origin at Q's top end centre."""
-    h = pq[15]
+    h = pq[P_HALF]
     rx = x - (pq[0] + h * pq[5])
     ry = y - (pq[1] + h * pq[8])
     rz = z - (pq[2] + h * pq[11])
@@ -76,7 +77,7 @@ def _sphere_vs_q(circular, pq, sx, sy, sz):
 
     ``d_cyl`` is NaN when the foot is not on Q's cylinder section (or Q has none).
     """
-    h = pq[15]
+    h = pq[P_HALF]
     zx, zy, zz = pq[5], pq[8], pq[11]
     if circular:
         q0x, q0y, q0z = pq[0] + h * zx, pq[1] + h * zy, pq[2] + h * zz
@@ -95,7 +96,7 @@ def _sphere_vs_q(circular, pq, sx, sy, sz):
                 cz = ax * by - ay * bx
                 d_cyl = math.sqrt(cx * cx + cy * cy + cz * cz) / lq  # eq 14
         return d_cyl, d_top, d_bot
-    a, b, c = pq[12], pq[13], pq[14]
+    a, b, c = pq[P_A], pq[P_B], pq[P_C]
     lq = 2.0 * h
     x, y, z = _local(pq, sx, sy, sz)
     d_cyl = NAN
@@ -117,8 +118,8 @@ def paper_details(kind_p, pp, kind_q, pq):
     bottom).
     """
     circular = kind_q == 1
-    rp = pp[12]
-    dm = rp + pq[12] if circular else rp
+    rp = pp[P_A]
+    dm = rp + pq[P_A] if circular else rp
     nan3 = (NAN, NAN, NAN)
     if kind_p == 0:
         dcy, dto, dbo = _sphere_vs_q(circular, pq, pp[0], pp[1], pp[2])
@@ -133,11 +134,11 @@ def paper_details(kind_p, pp, kind_q, pq):
         return (best < dm, best - dm, case, 0, nan3, nan3, nan3, NAN, NAN, NAN,
                 (dcy, dto, dbo), nan3)
     # capsule P
-    hp = pp[15]
+    hp = pp[P_HALF]
     upx, upy, upz = pp[5], pp[8], pp[11]
     lp = 2.0 * hp
     p0x, p0y, p0z = pp[0] - hp * upx, pp[1] - hp * upy, pp[2] - hp * upz
-    hq = pq[15]
+    hq = pq[P_HALF]
     lq = 2.0 * hq
     pc = nan3
     mu_c = NAN
@@ -173,7 +174,7 @@ def paper_details(kind_p, pp, kind_q, pq):
         d_t = math.sqrt((pt[0] - q0x) ** 2 + (pt[1] - q0y) ** 2 + (pt[2] - q0z) ** 2)
         d_b = math.sqrt((pb[0] - q1x) ** 2 + (pb[1] - q1y) ** 2 + (pb[2] - q1z) ** 2)
     else:
-        a, b, c = pq[12], pq[13], pq[14]
+        a, b, c = pq[P_A], pq[P_B], pq[P_C]
         x0, y0, z0 = _local(pq, p0x, p0y, p0z)
         ux = pq[3] * upx + pq[6] * upy + pq[9] * upz
         uy = pq[4] * upx + pq[7] * upy + pq[10] * upz

@@ -19,6 +19,8 @@ import math
 
 from numba import njit
 
+from ..shapes import P_HALF
+
 PARALLEL_SIN2 = 1e-24
 DEGENERATE_LEN2 = 1e-30
 
@@ -27,7 +29,7 @@ DEGENERATE_LEN2 = 1e-30
 def axis_segment(p):
     """The axis segment of a packed shape ``p`` (16,): first end point and full axis vector
     ``(p0x, p0y, p0z, dx, dy, dz)``, ``p0 = center - h z``, ``d = 2 h z``."""
-    h = p[15]
+    h = p[P_HALF]
     return (p[0] - h * p[5], p[1] - h * p[8], p[2] - h * p[11],
             2.0 * h * p[5], 2.0 * h * p[8], 2.0 * h * p[11])
 

@@ -25,6 +25,8 @@ from numba import njit, types
 from numba.core.errors import NumbaIRAssumptionWarning
 from numba.extending import overload
 
+from ..shapes import P_A, P_B, P_C, P_HALF
+
 _PYTHON_SUPPORTS: dict[type, Callable[..., Any]] = {}
 
 # numba's ``overload(inline="always")`` versions the variables of a function it inlines at several
@@ -72,7 +74,7 @@ def shape_support(data, mx, my, mz, hint):  # (no annotations: numba matches the
     zy = p[8]
     zz = p[11]
     dz = mx * zx + my * zy + mz * zz
-    hs = p[15]  # (no conditional expressions here: numba's IR inlining trips on their phi nodes)
+    hs = p[P_HALF]  # (no conditional expressions here: numba's IR inlining trips on their phi nodes)
     if dz < 0.0:
         hs = -hs
     x = p[0] + hs * zx
@@ -81,9 +83,9 @@ def shape_support(data, mx, my, mz, hint):  # (no annotations: numba matches the
     if not data.core:
         l0 = p[3] * mx + p[6] * my + p[9] * mz
         l1 = p[4] * mx + p[7] * my + p[10] * mz
-        a2 = p[12] * p[12]
-        b2 = p[13] * p[13]
-        c2 = p[14] * p[14]
+        a2 = p[P_A] * p[P_A]
+        b2 = p[P_B] * p[P_B]
+        c2 = p[P_C] * p[P_C]
         s0 = a2 * l0
         s1 = b2 * l1
         s2 = c2 * dz
@@ -119,5 +121,5 @@ def support_value(p, core, mx, my, mz) -> float:
 def shape_scale(p, core) -> float:
     """A length that bounds the shape's size: |center| excluded, half length + largest semi-axis."""
     if core:
-        return p[15]
-    return p[15] + max(p[12], max(p[13], p[14]))
+        return p[P_HALF]
+    return p[P_HALF] + max(p[P_A], max(p[P_B], p[P_C]))

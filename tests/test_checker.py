@@ -428,3 +428,18 @@ def test_cli_bench_json(panda, tmp_path, capsys):
         assert set(row) >= {"name", "us_per_config", "ratio_to_elcaps"} and row["us_per_config"] > 0
     assert doc["checks"]["mujoco_agreement"] == 1.0
     assert doc["checks"]["coal_capsules_max_abs_diff_m"] < 1e-9
+
+
+@pytest.mark.slow
+def test_cli_bench_default_models_prints_their_targets(panda, tmp_path, capsys):
+    """``bench --default-models``: rows and coal-speed-up targets for the three models users get by default."""
+    path = tmp_path / "caps.json"
+    make_body(panda, ("capsule", "sphere")).save(path)
+    status, out, _ = _run_cli(["bench", "panda", "--capsules", str(path), "--no-shapes", "--default-models",
+                               "--samples", "200", "--slow-samples", "5", "--mesh-distance-samples", "1"], capsys)
+    assert status == 0
+    assert "speed-ups over coal on the same shapes, with their targets:" in out
+    for label in ("[capsule fit]", "[auto, one shape per link]", "[shipped]"):
+        assert label in out, label
+    table = out.split("with their targets:")[1]
+    assert all(model in table for model in ("capsule fit", "auto, one shape per link", "shipped"))

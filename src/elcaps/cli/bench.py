@@ -45,6 +45,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--free-samples", type=positive_int, default=2000,
                    help="with --exact: configurations free on the meshes for the 'free' rows (default: 2000)")
     p.add_argument("--no-shapes", action="store_true", help="skip the rows on the second model")
+    p.add_argument("--default-models", action="store_true",
+                   help="also the models users get by default (the capsule fit, the one-shape auto fit, the shipped "
+                        "model), each against coal on the same shapes, with the speed-ups and the issue-16 targets")
     add_json_argument(p)
     p.set_defaults(func=run)
 
@@ -72,8 +75,13 @@ def run(args: argparse.Namespace) -> int:
     shapes = None if args.no_shapes else model(args.model, "auto")
     if shapes is not None and sorted(map(tuple, shapes.pairs)) != sorted(map(tuple, capsules.pairs)):
         shapes = shapes.with_pairs(capsules.pairs)
+    models = None
+    if args.default_models:
+        from ..tools.bench_models import default_models
+
+        models = default_models(robot, capsules.pairs, log)
     result = run_benchmark(robot, capsules, shapes, samples=args.samples, slow_samples=args.slow_samples,
-                           mesh_distance_samples=args.mesh_distance_samples, seed=args.seed, log=log)
+                           mesh_distance_samples=args.mesh_distance_samples, seed=args.seed, log=log, models=models)
     if args.json:
         print_json(result)
         return 0
@@ -82,6 +90,12 @@ def run(args: argparse.Namespace) -> int:
     print(format_table([{"name": r["name"], "us_per_config": r["us_per_config"],
                          "ratio_to_elcaps": r["ratio_to_elcaps"], "cpu_us_per_config": r["cpu_us_per_config"],
                          "configs": r["configs"]} for r in result["rows"]]))
+    targeted = [c for c in result.get("comparisons", []) if c.get("met") is not None]
+    if targeted:
+        print("speed-ups over coal on the same shapes, with their targets:")
+        print(format_table([{"model": c["model"], "call": c["call"], "coal / elcaps": c["speedup"],
+                             "target": c["target_speedup"] if c["target_speedup"] is not None else "",
+                             "met": "yes" if c["met"] else "NO"} for c in targeted]))
     print("checks: " + ", ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}"
                                  for k, v in result["checks"].items()))
     return 0
@@ -104,6 +118,12 @@ def _run_exact(args: argparse.Namespace, robot, body, log) -> int:
     for kind, t in result["targets"].items():
         print(f"target [{kind}]: coal / elcaps = {t['speedup']:.1f}x ({t['row']}), target >= {t['target']:g}x: "
               f"{'met' if t['met'] else 'NOT met'}")
+    targeted = [c for c in result.get("comparisons", []) if c.get("met") is not None]
+    if targeted:
+        print("speed-ups over coal on the same shapes, with their targets:")
+        print(format_table([{"model": c["model"], "call": c["call"], "coal / elcaps": c["speedup"],
+                             "target": c["target_speedup"] if c["target_speedup"] is not None else "",
+                             "met": "yes" if c["met"] else "NO"} for c in targeted]))
     print("checks: " + ", ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}"
                                  for k, v in result["checks"].items()))
     return 0

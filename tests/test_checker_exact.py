@@ -158,6 +158,8 @@ def test_fused_meshes_pass_with_nothing_near(checkers):
 # ---------------------------------------------------------------- 10,000 configurations (issue 15)
 AGREEMENT_SAMPLES = 10_000
 AGREEMENT_ROBOTS = ["panda", "ur5", "talos", "g1"]
+# talos and g1 at 10,000 take minutes each (meshes ~90-110 s at load 5): the heavy mark, out of CI's budget
+AGREEMENT_PARAMS = [pytest.param(n, marks=pytest.mark.heavy) if n in ("talos", "g1") else n for n in AGREEMENT_ROBOTS]
 
 
 def coal_hull_verdicts(tier, Q: np.ndarray) -> np.ndarray:
@@ -203,7 +205,7 @@ def coal_hull_verdicts(tier, Q: np.ndarray) -> np.ndarray:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", AGREEMENT_ROBOTS)
+@pytest.mark.parametrize("name", AGREEMENT_PARAMS)
 def test_meshes_equal_compute_collisions_10000(checkers, name):
     """``exact="meshes"``: pin.computeCollisions' verdict on every pair of 10,000 configurations."""
     ch = checkers(name, "meshes")
@@ -214,7 +216,7 @@ def test_meshes_equal_compute_collisions_10000(checkers, name):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", AGREEMENT_ROBOTS)
+@pytest.mark.parametrize("name", AGREEMENT_PARAMS)
 def test_hulls_equal_coal_convex_10000(checkers, name):
     """``exact="hulls"``: coal.Convex's verdict (tight GJK) on every pair of 10,000 configurations."""
     ch = checkers(name, "hulls")

@@ -115,6 +115,7 @@ def test_mesh_cover_encloses_triangles_and_rejects_less(name):
 
 
 @pytest.mark.slow
+@pytest.mark.heavy  # mesh-cover fits of talos and g1 take 10-15 min each: out of CI's budget
 @pytest.mark.parametrize("name", ["talos", "g1"])
 def test_mesh_cover_humanoids(name):
     _compare(name)

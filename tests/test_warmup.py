@@ -24,6 +24,7 @@ def _warmup(cache, robot: str, cwd) -> dict:
 
 
 @pytest.mark.slow
+@pytest.mark.heavy  # a whole cold compile, twice: minutes, out of CI's budget (run with -m heavy)
 def test_warmup_fills_the_cache_for_every_robot(tmp_path):
     cache = tmp_path / "numba-cache"
     first = _warmup(cache, "panda", tmp_path)

@@ -90,14 +90,7 @@ def run(args: argparse.Namespace) -> int:
     print(format_table([{"name": r["name"], "us_per_config": r["us_per_config"],
                          "ratio_to_elcaps": r["ratio_to_elcaps"], "cpu_us_per_config": r["cpu_us_per_config"],
                          "configs": r["configs"]} for r in result["rows"]]))
-    targeted = [c for c in result.get("comparisons", []) if c.get("met") is not None]
-    if targeted:
-        print("speed-ups over coal on the same shapes, with their targets:")
-        print(format_table([{"model": c["model"], "call": c["call"], "coal / elcaps": c["speedup"],
-                             "target": c["target_speedup"] if c["target_speedup"] is not None else "",
-                             "met": "yes" if c["met"] else "NO"} for c in targeted]))
-    print("checks: " + ", ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}"
-                                 for k, v in result["checks"].items()))
+    _print_comparisons_and_checks(result)
     return 0
 
 
@@ -118,6 +111,12 @@ def _run_exact(args: argparse.Namespace, robot, body, log) -> int:
     for kind, t in result["targets"].items():
         print(f"target [{kind}]: coal / elcaps = {t['speedup']:.1f}x ({t['row']}), target >= {t['target']:g}x: "
               f"{'met' if t['met'] else 'NOT met'}")
+    _print_comparisons_and_checks(result)
+    return 0
+
+
+def _print_comparisons_and_checks(result: dict) -> None:
+    """The speed-ups over coal that have a target (met / NO), then the agreement checks."""
     targeted = [c for c in result.get("comparisons", []) if c.get("met") is not None]
     if targeted:
         print("speed-ups over coal on the same shapes, with their targets:")
@@ -126,4 +125,3 @@ def _run_exact(args: argparse.Namespace, robot, body, log) -> int:
                              "met": "yes" if c["met"] else "NO"} for c in targeted]))
     print("checks: " + ", ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}"
                                  for k, v in result["checks"].items()))
-    return 0

@@ -5,15 +5,17 @@ Usage::
 
     python benchmarks/scale_out.py [--robot panda] [--samples 2000] [--shard-size 100] [--no-distances]
 
-Two jobs: ``ValidationJob(robot)`` (coal's collisions on the meshes, the checker, and hull distances
-unless ``--no-distances``) and ``PairSamplingJob`` (coal's collisions of every link pair, what
-``elcaps pairs --workers N`` runs). For each setting the same run (``elcaps.scale.run(job, samples,
-seed=0)``) is timed after a warm-up run, so every process has built its robot, checker and mesh
-oracle (once per process) and loaded the numba cache: the rate is the steady one. The cluster's
-start-up time is printed apart. The overhead per shard is measured with a job that does nothing (a
-pair-sampling job with no pairs): the wall time per shard of 2000 such shards on the 2-worker
-cluster, i.e. scheduling, pickling, the result's trip back and the driver's bookkeeping. Every run's
-report must equal the in-process one (checked, printed).
+Two jobs: the validation of the robot's shipped model (``elcaps.scale.validation_job``: coal's
+collisions on the meshes of the active and the switched-off pairs, the checker, and hull distances
+on every configuration unless ``--no-distances``; what ``elcaps validate --workers N`` runs) and
+``PairSamplingJob`` (coal's collisions of every link pair, what ``elcaps pairs --workers N`` runs).
+For each setting the same run (``elcaps.scale.run(job, samples, seed=0)``) is timed after a warm-up
+run, so every process has built its robot, checker and mesh oracle (once per process) and loaded the
+numba cache: the rate is the steady one. The cluster's start-up time is printed apart. The overhead
+per shard is measured with a job that does nothing (a pair-sampling job with no pairs): the wall
+time per shard of 2000 such shards on the 2-worker cluster, i.e. scheduling, pickling, the result's
+trip back and the driver's bookkeeping. Every run's report must equal the in-process one, wall times
+aside (checked, printed).
 """
 
 from __future__ import annotations
@@ -22,16 +24,32 @@ import argparse
 import json
 import time
 import warnings
+from dataclasses import replace
 
-from elcaps.scale import PairSamplingJob, ValidationJob, run
+import elcaps
+from elcaps.robot.files import shipped_model_path
+from elcaps.scale import PairSamplingJob, run, validation_job
 from elcaps.scale.runner import WORKER_ENV
 
 
 def timed(job, samples, shard_size, **where):
-    run(job, min(samples, 2 * shard_size), 1, shard_size=shard_size, **where)  # warm-up: every process builds
+    warm = min(samples, 2 * shard_size)
+    if hasattr(job, "samples"):  # a job that knows its run: the same job (same context) on the warm-up run
+        warm_job = replace(job, samples=warm, seed=1, distance_samples=min(job.distance_samples, warm))
+    else:
+        warm_job = job
+    run(warm_job, warm, 1, shard_size=shard_size, **where)  # warm-up: every process builds its context
     t = time.perf_counter()
     result = run(job, samples, 0, shard_size=shard_size, **where)
     return result, time.perf_counter() - t
+
+
+def without_times(report):
+    """A report without its wall times (a validation report's ``time`` and each fit's ``seconds``)."""
+    out = {k: v for k, v in report.items() if k != "time"}
+    if "fits" in out:
+        out["fits"] = {n: {k: v for k, v in f.items() if k != "seconds"} for n, f in out["fits"].items()}
+    return out
 
 
 def main() -> None:
@@ -45,7 +63,10 @@ def main() -> None:
     warnings.simplefilter("ignore")
     from distributed import LocalCluster
 
-    jobs = {"validation": ValidationJob(args.robot, distances=not args.no_distances),
+    robot = elcaps.load_robot(args.robot)
+    body = elcaps.BodyModel.load(shipped_model_path(args.robot), robot_links=robot.links)
+    jobs = {"validation": validation_job(robot, {"model": body}, args.samples, 0,
+                                         distance_samples=0 if args.no_distances else args.samples),
             "pairs": PairSamplingJob(args.robot)}
     rows = []
     base = {}
@@ -62,7 +83,8 @@ def main() -> None:
             for name, job in jobs.items():
                 result, seconds = timed(job, args.samples, args.shard_size, scheduler=cluster.scheduler_address)
                 rows.append({"job": name, "where": f"{n} worker(s)", "startup_s": startup, "seconds": seconds,
-                             "cfg_per_s": args.samples / seconds, "identical": result.report == base[name].report})
+                             "cfg_per_s": args.samples / seconds,
+                             "identical": without_times(result.report) == without_times(base[name].report)})
             if n == 2:
                 null = PairSamplingJob(args.robot, pairs=())
                 _, null_s = timed(null, args.overhead_shards, 1, scheduler=cluster.scheduler_address)

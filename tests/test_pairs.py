@@ -169,7 +169,9 @@ def test_default_pairs_of_paper_humanoid_contain_table_one(load_cached):
 def test_generated_matrix_by_hand(fixture_robot, name):
     robot = fixture_robot(name)
     exp = EXPECTED[name]
-    m = generate_pairs(robot, samples=400, seed=1, oracle="meshes", progress=False)
+    # torso-right_pad collides in ~99.99 % of configurations (2 of 20,000 apart): 2000 samples may miss
+    # it twice and still pass the 99.9 % rule (P(> 2 apart) ~ 0.1 %); 400 samples allow none (P ~ 4 %)
+    m = generate_pairs(robot, samples=2000, seed=1, oracle="meshes", progress=False)
     assert m.reasons == {r: exp["reasons"].get(r, 0) for r in REASONS}
     assert {p for p, r in m.disabled.items() if r == "Adjacent"} == exp["adjacent"]
     for pair, reason in exp.get("named", {}).items():
@@ -177,7 +179,7 @@ def test_generated_matrix_by_hand(fixture_robot, name):
     assert len(m.never) == exp["never"]
     assert set(m.active) == set(m.never) | exp["sometimes"]
     assert m.n_pairs == exp["pairs"] and not set(m.active) & set(m.disabled)
-    dropped = generate_pairs(robot, samples=400, seed=1, oracle="meshes", drop_never=True, progress=False)
+    dropped = generate_pairs(robot, samples=2000, seed=1, oracle="meshes", drop_never=True, progress=False)
     assert set(dropped.active) == exp["sometimes"]
     assert dropped.reasons["Never"] == exp["never"]
     assert {p for p, r in dropped.disabled.items() if r == "Never"} == set(m.never)

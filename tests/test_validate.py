@@ -19,6 +19,7 @@ from elcaps.body import BodyModel, LinkShape
 from elcaps.geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere
 from elcaps.robot.mesh_oracle import MeshOracle
 from elcaps.robot.structure import default_pairs
+from elcaps.scale import run_configurations
 from elcaps.validation.validate import confusion, validate_models, vertex_enclosure
 
 
@@ -196,7 +197,7 @@ def test_shrunken_spheres_fail(sphere_result):
 
 def test_counts_match_direct_comparison(sphere_result, panda):
     body = sphere_model(panda)
-    Q = panda.random_configurations(200, seed=3)
+    Q = run_configurations(panda, 200, seed=3)  # the run's configurations, shard after shard
     shapes = sphere_distances(panda, body, Q) <= 0
     mesh = MeshOracle(panda, body.pairs).collisions(Q)
     assert np.array_equal(sphere_result.fits["spheres"].counts, confusion(mesh, shapes))
@@ -371,7 +372,7 @@ def test_switched_off_and_free_rejection_counts_match_coal(panda_srdf_accepted):
     n, seed = 150, 21
     result = validate_models(robot, {"half": body}, samples=n, seed=seed, distance_samples=0,
                              distance_function=sphere_distances)
-    Q = robot.random_configurations(n, seed)
+    Q = run_configurations(robot, n, seed)
     coal_hits = _coal_link_pair_hits(robot, Q)
     active = {frozenset(p) for p in body.pairs}
     off = [p for p in all_pairs(robot) if frozenset(p) not in active]
@@ -447,7 +448,7 @@ def test_exact_free_rejection_matches_coal(panda, panda_auto, mode):
     result = validate_models(panda, {"auto": panda_auto}, samples=n, seed=seed, distance_samples=0,
                              switched_off=False, exact=mode)
     f = result.fits["auto"]
-    Q = panda.random_configurations(n, seed)
+    Q = run_configurations(panda, n, seed)
     coal_hits = _coal_link_pair_hits(panda, Q)
     none = np.zeros(n, dtype=bool)
     mesh = np.stack([coal_hits.get(frozenset(p), none) for p in panda_auto.pairs], axis=1)
@@ -532,8 +533,10 @@ def test_exact_hulls_coal_tolerance_is_not_a_miss(load_cached):
     robot = load_cached("talos")
     body = sphere_model(robot, 1.5).with_pairs([("gripper_left_motor_double_link", "gripper_left_fingertip_1_link"),
                                                  ("arm_left_5_link", "arm_left_7_link")])
-    result = validate_models(robot, {"big": body}, samples=941, seed=0, distance_samples=0, switched_off=False,
+    q = robot.random_configurations(941, seed=0)[940:]
+    result = validate_models(robot, {"big": body}, configurations=q, distance_samples=0, switched_off=False,
                              distance_function=sphere_distances, exact="hulls")
+    assert result.samples == 1 and result.shard_size is None
     f = result.fits["big"]
     assert f.exact_coal_tolerance == 1 and f.exact_false_negatives == 0
     assert int(f.exact_counts[:, 0].sum()) == 1 and f.false_negatives == 0

@@ -53,43 +53,27 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def run_sharded(args: argparse.Namespace, options) -> int:
-    """``validate --workers N / --scheduler ADDRESS / --checkpoint DIR [--resume]``: the validation counts
-    (misses, false positives, free rejection, gap percentiles from the merged histogram) computed shard by
-    shard (:mod:`elcaps.scale`), bit-identical for any number of workers. Vertex enclosure and the
-    switched-off-pair audit are the single-process ``validate``'s (docs/scale.md). Without ``--model`` a known
-    robot's shipped model is validated (each worker would otherwise fit its own)."""
-    from ..scale import ValidationJob
+def run_sharded(args: argparse.Namespace, options, robot, models, fit_seconds) -> tuple[Any, dict[str, Any]]:
+    """``validate --workers N / --scheduler ADDRESS / --checkpoint DIR [--resume] / --shard-size N``: the
+    same validation cut into shards (:mod:`elcaps.scale`), on this process or Dask workers; the
+    driver fits the models once and sends them by value. Returns (ValidationResult, sharding info)."""
     from ..scale import run as run_shards
+    from ..scale import validation_job
 
-    # --model FILE, or None: the shipped model of a known robot (fitted on each worker otherwise)
-    model = None if args.model in (None, "shipped") else args.model
-    job = ValidationJob(args.robot, model=model, distances=args.distance_samples > 0)
-    result = run_shards(job, args.samples, args.seed, progress=not args.no_progress, **options.kwargs())
-    doc: dict[str, Any] = dict(result.report, shards=result.shards, computed=result.computed, resumed=result.resumed)
-    if args.json:
-        print_json(doc)
-        return 1 if any(f["false_negatives"] for f in doc["fits"].values()) else 0
-    for name, f in doc["fits"].items():
-        print(f"{doc['robot']}: {doc['samples']} configurations in {result.shards} shards "
-              f"({result.computed} computed, {result.resumed} resumed), fit {name}")
-        free = f["free_rejection"]
-        print(f"free rejection: {f['free_rejected']} of {f['free_configurations']} configurations free on the "
-              f"meshes" + (f" ({100 * free:.1f} %)" if free is not None else ""))
-        print(f"false negatives: {f['false_negatives']}, false positives: {f['false_positives']}"
-              + (f", gap median {1e3 * f['gap_median']:.2f} mm, p95 {1e3 * f['gap_p95']:.2f} mm"
-                 if "gap_median" in f else ""))
-    return 1 if any(f["false_negatives"] for f in doc["fits"].values()) else 0
+    job = validation_job(robot, models, args.samples, args.seed, distance_samples=args.distance_samples,
+                         mesh_distance_samples=args.mesh_distance_samples, exact=args.exact,
+                         accept_disabled=args.accept_srdf, package_dirs=args.package_dir, fit_seconds=fit_seconds)
+    done = run_shards(job, args.samples, args.seed, progress=not args.no_progress, **options.kwargs())
+    result = job.result(done.merged, elapsed=done.seconds, shard_size=done.shard_size)
+    return result, {"shards": done.shards, "computed": done.computed, "resumed": done.resumed}
 
 
 def run(args: argparse.Namespace) -> int:
     from ..body import BodyModel
-    from ..validation.validate import validate
+    from ..validation.validate import fit_models, validate_models
     from .scale_args import scale_options
 
     options = scale_options(args)
-    if options is not None:
-        return run_sharded(args, options)
     if args.report:
         check_output_dir(args.report, "--report")
     from ..robot.model import load_robot
@@ -99,11 +83,18 @@ def run(args: argparse.Namespace) -> int:
 
     srdf_hint(robot, args)
     body = BodyModel.load(model_file(args.model, robot), robot_links=robot.links) if args.model else None
-    result = validate(robot, body, samples=args.samples, seed=args.seed, distance_samples=args.distance_samples,
-                      mesh_distance_samples=args.mesh_distance_samples, capsule=not args.no_capsule,
-                      progress=not args.no_progress, accept_disabled=args.accept_srdf,
-                      exact=args.exact)
+    models, fit_seconds = fit_models(robot, body, capsule=not args.no_capsule)
+    sharding: dict[str, Any] | None = None
+    if options is None:
+        result = validate_models(robot, models, samples=args.samples, seed=args.seed,
+                                 distance_samples=args.distance_samples,
+                                 mesh_distance_samples=args.mesh_distance_samples, progress=not args.no_progress,
+                                 fit_seconds=fit_seconds, accept_disabled=args.accept_srdf, exact=args.exact)
+    else:
+        result, sharding = run_sharded(args, options, robot, models, fit_seconds)
     doc = result.to_dict()
+    if sharding is not None:
+        doc["sharding"] = sharding
     if args.report:
         from ..validation.report import write_report
 
@@ -115,6 +106,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"{result.robot}: {result.samples} configurations (seed {result.seed}), {len(result.pairs)} pairs, "
               f"hull distances on {result.distance_samples}; meshes collide in "
               f"{100 * result.mesh_collision_rate:.3f}% of pair samples; {result.seconds['total']:.1f} s")
+        if sharding is not None:
+            print(f"sharded: {sharding['shards']} shards of {result.shard_size} ({sharding['computed']} computed, "
+                  f"{sharding['resumed']} resumed)")
         for line in free_rejection_lines(result):
             print(line)
         rows = []

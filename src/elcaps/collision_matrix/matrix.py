@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .._progress import progress_bar
 from ..errors import InvalidValueError
 from ..robot.structure import (
     BY_DESIGN_FRACTION,
@@ -22,6 +23,7 @@ from ..robot.structure import (
     rigid_pairs,
     srdf_disabled_pairs,
 )
+from ..scale.shards import DEFAULT_SHARD_SIZE, make_shards
 from .sampling import (
     check_body,
     check_sampling_args,
@@ -200,7 +202,8 @@ def generate_pairs(
     """Generate a collision matrix with MoveIt's reasons, switching off only pairs that cannot hide a collision.
 
     Every candidate pair (all but ``User``) is checked at ``default_q`` and in ``samples`` random
-    configurations (``robot.random_configurations(samples, seed)``); with ``k`` collisions in
+    configurations, drawn in shards of 500 (shard ``i``: ``robot.random_configurations(size,
+    seed=shard_seed(seed, i))``, :mod:`elcaps.scale.shards`), the same as a sharded run's; with ``k`` collisions in
     ``n`` samples a pair is switched off only as:
 
     1. ``User``: the pairs in ``user_disabled``;
@@ -239,8 +242,8 @@ def generate_pairs(
     moveit_default : MoveIt's rules, for a matrix identical to MoveIt's setup assistant's.
     workers, scheduler, checkpoint, resume, shard_size : sample in shards (:mod:`elcaps.scale`, any one
         given): in this process (``shard_size`` alone), on N worker processes, or on the Dask cluster at
-        ``scheduler``, checkpointed and resumable; the same matrix whatever runs the shards. Shard ``i``
-        draws with ``SeedSequence([seed, i])``: other configurations than the unsharded run's.
+        ``scheduler``, checkpointed and resumable; the same matrix whatever runs the shards, and the
+        unsharded run's when ``shard_size`` is the default (500).
     package_dirs : ``package://`` folders the workers need to load ``robot`` from its URDF path.
 
     Returns
@@ -261,10 +264,10 @@ def generate_pairs(
 
         checker_body = fit(robot)
 
-    def run(cands: list[Pair], q: np.ndarray, desc: str) -> np.ndarray:
+    def run(cands: list[Pair], q: np.ndarray, desc: str, shown: bool = progress) -> np.ndarray:
         if oracle == "meshes":
-            return mesh_collisions(robot, cands, q, progress=progress, desc=desc)
-        return shape_collisions(robot, checker_body, cands, q, progress=progress, desc=desc)
+            return mesh_collisions(robot, cands, q, progress=shown, desc=desc)
+        return shape_collisions(robot, checker_body, cands, q, progress=shown, desc=desc)
 
     pairs = all_pairs(robot)
     reason: dict[Pair, str] = {}
@@ -280,9 +283,14 @@ def generate_pairs(
     if cands and samples > 0 and is_sharded(scale):
         count, sharding = sharded_counts(robot, cands, samples, seed, oracle, checker_body, scale, package_dirs,
                                          progress)
-    elif cands and samples > 0:
-        hits = run(cands, robot.random_configurations(samples, seed=seed), f"{robot.name} pairs ({oracle})")
-        count = {p: int(c) for p, c in zip(cands, hits.sum(axis=0), strict=True)}
+    elif cands and samples > 0:  # the same shards as a sharded run, one after the other
+        totals = np.zeros(len(cands), dtype=np.int64)
+        with progress_bar(samples, f"{robot.name} pairs ({oracle})", progress) as bar:
+            for shard in make_shards(samples, DEFAULT_SHARD_SIZE, seed):
+                Q = robot.random_configurations(shard.size, seed=shard.seed)
+                totals += run(cands, Q, "", shown=False).sum(axis=0)
+                bar.update(shard.size)
+        count = {p: int(c) for p, c in zip(cands, totals, strict=True)}
     rate = {p: k / samples for p, k in count.items()}
     decide = _moveit_rules if moveit_default else _safe_rules
     kept = decide(robot, cands, at_default, count, samples, float(always_fraction), reason)

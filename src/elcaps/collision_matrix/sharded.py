@@ -3,9 +3,9 @@ shard (:mod:`elcaps.scale`): in this process, on an embedded ``LocalCluster`` or
 cluster, bit-identical in every case.
 
 Shard ``i`` draws ``robot.random_configurations(size, seed=SeedSequence([seed, i]))`` (see
-:mod:`elcaps.scale.shards`): other configurations than the single draw
-``robot.random_configurations(samples, seed)`` of an unsharded run, so a sharded matrix is compared
-with sharded ones (same seed and shard size), not with the unsharded matrix of the same seed.
+:mod:`elcaps.scale.shards`). The unsharded run draws the same shards of the default size (500) one
+after the other, so a sharded matrix with the default shard size is the unsharded matrix of the
+same seed; another shard size draws other configurations.
 """
 
 from __future__ import annotations

@@ -70,15 +70,19 @@ def _vec3(name: str, value: Any) -> np.ndarray:
     return arr
 
 
+ORTHONORMAL_TO_ROUNDING = 8 * np.finfo(np.float64).eps  # |RᵀR − I| of a rotation kept as given (a few ulps)
+
+
 def _rotation(value: Any) -> np.ndarray:
     arr = _numbers("rotation", value, (3, 3), "a 3x3 rotation matrix")
     if np.abs(arr.T @ arr - np.eye(3)).max() > ROTATION_TOLERANCE or np.linalg.det(arr) < 0:
         raise InvalidValueError("rotation", value.tolist() if hasattr(value, "tolist") else value,
                                 f"an orthonormal 3x3 matrix (|RᵀR − I| ≤ {ROTATION_TOLERANCE:g}) "
                                 "with determinant +1")
-    # Re-orthonormalise so that the kernels see an exact rotation.
-    u, _, vt = np.linalg.svd(arr)
-    arr = u @ vt
+    # Re-orthonormalise (the kernels want an exact rotation) unless orthonormal to rounding: same bits on reload.
+    if np.abs(arr.T @ arr - np.eye(3)).max() > ORTHONORMAL_TO_ROUNDING:
+        u, _, vt = np.linalg.svd(arr)
+        arr = u @ vt
     arr.flags.writeable = False
     return arr
 

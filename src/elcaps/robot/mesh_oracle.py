@@ -47,6 +47,22 @@ def convex_hull(geometry: coal.CollisionGeometry) -> coal.ConvexBase | None:
         return None
 
 
+def _start_afresh(data: pin.GeometryData) -> pin.GeometryData:
+    """``data`` with coal's GJK started afresh on every call of every pair (collision and distance).
+
+    Pinocchio's requests start coal's GJK from the last call's result (enable_cached_gjk_guess), so
+    a micrometre contact's verdict, and a distance's last bits, would depend on which configurations
+    the same process saw before: a shard run on another worker could differ. coal 3 deprecates that
+    flag for gjk_initial_guess (already DefaultGuess here), but only the flag turns the cache off,
+    so its DeprecationWarning (one per pair) is silenced here.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        for request in [*data.collisionRequests, *data.distanceRequests]:
+            request.enable_cached_gjk_guess = False
+    return data
+
+
 def _noop(_: int) -> None:
     return None
 
@@ -85,14 +101,7 @@ class MeshOracle:
         self._data = robot.model.createData()
         self._mesh_model = self._with_pairs(robot.collision_model.copy())
         self._mesh_data = pin.GeometryData(self._mesh_model)
-        # Pinocchio's requests start coal's GJK from the last call's result (enable_cached_gjk_guess), so
-        # a micrometre contact's verdict could depend on the order of the calls: start every call afresh.
-        # coal 3 deprecates that flag for gjk_initial_guess (already DefaultGuess here), but only the flag
-        # turns the cache off, so its DeprecationWarning (one per pair) is silenced here.
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", DeprecationWarning)
-            for request in self._mesh_data.collisionRequests:
-                request.enable_cached_gjk_guess = False
+        _start_afresh(self._mesh_data)
         self._hull_model: pin.GeometryModel | None = None
         self._hull_data: pin.GeometryData | None = None
         self._hull_data_tight: pin.GeometryData | None = None
@@ -122,8 +131,8 @@ class MeshOracle:
             # distances by up to ~1e-6 of their value; an absolute gap of 1e-12 m is tight but GJK
             # sometimes fails with it and reports 0 for hulls a metre apart. Both are upper bounds of
             # the true hull distance when they report a separation, so the smaller positive one is kept.
-            self._hull_data = pin.GeometryData(self._hull_model)
-            self._hull_data_tight = pin.GeometryData(self._hull_model)
+            self._hull_data = _start_afresh(pin.GeometryData(self._hull_model))
+            self._hull_data_tight = _start_afresh(pin.GeometryData(self._hull_model))
             for req in self._hull_data_tight.distanceRequests:
                 req.gjk_convergence_criterion = coal.GJKConvergenceCriterion.DualityGap
                 req.gjk_convergence_criterion_type = coal.GJKConvergenceCriterionType.Absolute

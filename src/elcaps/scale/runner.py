@@ -71,6 +71,8 @@ class RunResult:
         Shards computed by this call, and shards read back from the checkpoint folder.
     seconds : float
         Wall time of this call.
+    shard_size : int
+        Configurations per shard.
     """
 
     report: dict[str, Any]
@@ -79,6 +81,7 @@ class RunResult:
     computed: int
     resumed: int
     seconds: float
+    shard_size: int = DEFAULT_SHARD_SIZE
 
 
 def run_shard(job: Job, shard: Shard) -> tuple[int, ShardResult]:
@@ -195,6 +198,9 @@ def run(job: Job, samples: int, seed: int = 0, *, shard_size: int | None = None,
     RunResult ; the same ``report`` and ``merged`` whatever ``workers`` / ``scheduler`` / resumptions.
     """
     started = time.perf_counter()
+    for name, value in (("samples", samples), ("seed", seed)):  # a job that knows its run (ValidationJob)
+        if getattr(job, name, value) != value:
+            raise InvalidValueError(name, value, f"the job's own {name} ({getattr(job, name)})")
     if shard_size is None:
         shard_size = getattr(job, "shard_size", DEFAULT_SHARD_SIZE)
     shards = make_shards(samples, shard_size, seed)
@@ -241,7 +247,7 @@ def run(job: Job, samples: int, seed: int = 0, *, shard_size: int | None = None,
                     record(index, result)
     merged = getattr(job, "merge", merge)([done[i] for i in sorted(done)])  # in index order
     return RunResult(report=job.report(merged), merged=merged, shards=len(shards), computed=len(done) - resumed,
-                     resumed=resumed, seconds=time.perf_counter() - started)
+                     resumed=resumed, seconds=time.perf_counter() - started, shard_size=int(shard_size))
 
 
 __all__ = ["CHECKPOINT_FORMAT", "WORKER_ENV", "RunResult", "ScaleOptions", "run", "run_shard"]

@@ -10,6 +10,7 @@ it, or on the order shards finished. The single-process run is defined by the sa
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -69,4 +70,11 @@ def make_shards(samples: int, shard_size: int = DEFAULT_SHARD_SIZE, seed: int = 
             for i, start in enumerate(range(0, samples, shard_size))]
 
 
-__all__ = ["DEFAULT_SHARD_SIZE", "Shard", "make_shards", "shard_seed"]
+def run_configurations(robot: Any, samples: int, seed: int = 0, shard_size: int = DEFAULT_SHARD_SIZE) -> np.ndarray:
+    """The (samples, nq) configurations of a run, shard after shard: what ``validate``, ``generate_pairs``
+    and their sharded runs (any number of workers) draw for ``samples``, ``seed`` and ``shard_size``."""
+    shards = make_shards(samples, shard_size, seed)
+    return np.concatenate([robot.random_configurations(s.size, seed=s.seed) for s in shards])
+
+
+__all__ = ["DEFAULT_SHARD_SIZE", "Shard", "make_shards", "run_configurations", "shard_seed"]

@@ -3,9 +3,11 @@
 :func:`prepare` checks the arguments and builds what every slice needs (once per process);
 :func:`measure` runs coal and the shapes on configurations ``start .. start + n − 1`` of the run
 and returns counts that add, plus the distance gaps of its rows (to concatenate in row order);
-:func:`assemble` turns the merged pieces into a :class:`ValidationResult`. One slice of all the
-configurations is the single-process validation; shards of them (:mod:`elcaps.scale`) merged in
-index order give the same numbers.
+:func:`merge_pieces` merges pieces in shard order and :func:`assemble` turns the merged pieces into
+a :class:`ValidationResult`. The run's configurations are drawn shard by shard
+(:func:`shard_configurations`, the seeds of :mod:`elcaps.scale.shards`), in this process
+(:func:`run_in_process`) or on Dask workers (:class:`elcaps.scale.ValidationJob`): the same shards,
+so the same numbers whatever runs them.
 
 Keys of a piece: ``samples``, ``mesh_hits``, ``time.<stage>`` (seconds), ``<fit>.<count>``,
 ``cat.<fit>.hull_gaps`` / ``cat.<fit>.mesh_gaps`` (concatenated, not added) and, with the
@@ -201,14 +203,53 @@ def _measure_exact(s: Setup, name: str, Q: np.ndarray, mesh_hit: np.ndarray) -> 
             f"{name}.time.exact": np.array([time.perf_counter() - t0])}
 
 
+def merge_pieces(pieces: list[Piece]) -> Piece:
+    """Merge pieces given in shard order: ``cat.*`` arrays are concatenated (in that order), the rest add."""
+    merged: Piece = {}
+    for piece in pieces:
+        for key, value in piece.items():
+            if key not in merged:
+                merged[key] = np.array(value, copy=True)
+            elif key.startswith("cat."):
+                merged[key] = np.concatenate([merged[key], value])
+            else:
+                merged[key] = merged[key] + value
+    return merged
+
+
+def shard_configurations(robot: Robot, shard: Any) -> np.ndarray:
+    """The (shard.size, nq) configurations of one shard of a run (:class:`elcaps.scale.shards.Shard`)."""
+    return robot.random_configurations(shard.size, seed=shard.seed)
+
+
+def run_in_process(s: Setup, shard_size: int, progress: bool = False,
+                   configurations: np.ndarray | None = None) -> ValidationResult:
+    """Every shard of the run of ``s`` in this process, in index order, merged and assembled; or, with
+    ``configurations`` ((samples, nq), checked), those configurations in slices of ``shard_size``."""
+    from ..scale.shards import make_shards
+
+    t_start = time.perf_counter()
+    shards = make_shards(s.samples, shard_size, s.seed)
+    pieces = []
+    with progress_bar(s.samples, "validation (coal on the meshes, the shapes)", progress, unit="cfg") as bar:
+        for shard in shards:
+            Q = shard_configurations(s.robot, shard) if configurations is None \
+                else configurations[shard.start:shard.start + shard.size]
+            pieces.append(measure(s, Q, shard.start))
+            bar.update(shard.size)
+    return assemble(s, merge_pieces(pieces), elapsed=time.perf_counter() - t_start,
+                    shard_size=shard_size if configurations is None else None)
+
+
 def _seconds(merged: Piece, key: str) -> float:
     return float(merged[key][0]) if key in merged else 0.0
 
 
-def assemble(s: Setup, merged: Piece, elapsed: float = 0.0) -> ValidationResult:
+def assemble(s: Setup, merged: Piece, elapsed: float = 0.0, shard_size: int | None = None) -> ValidationResult:
     """The :class:`ValidationResult` of the merged pieces of every configuration of the run.
 
-    ``elapsed``: wall time of the measurements (``seconds["total"]`` adds the fits' and the enclosure's).
+    ``elapsed``: wall time of the measurements (``seconds["total"]`` adds the fits' and the enclosure's);
+    ``shard_size``: the run's configurations per shard (reported with the result).
     """
     samples = int(merged["samples"][0])
     if samples != s.samples:
@@ -257,7 +298,9 @@ def assemble(s: Setup, merged: Piece, elapsed: float = 0.0) -> ValidationResult:
         robot=s.robot.name, samples=samples, seed=s.seed, distance_samples=s.m_dist,
         mesh_distance_samples=s.m_mesh, pairs=list(s.pairs), fits=fits,
         mesh_collision_rate=int(merged["mesh_hits"][0]) / n_pair_samples if n_pair_samples else 0.0,
-        seconds=seconds, switched_off=off_result, accept_disabled=s.accept_disabled)
+        seconds=seconds, switched_off=off_result, accept_disabled=s.accept_disabled,
+        shard_size=None if shard_size is None else int(shard_size))
 
 
-__all__ = ["Piece", "Setup", "assemble", "measure", "prepare"]
+__all__ = ["Piece", "Setup", "assemble", "measure", "merge_pieces", "prepare", "run_in_process",
+           "shard_configurations"]

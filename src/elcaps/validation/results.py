@@ -291,6 +291,9 @@ class ValidationResult:
     switched_off : SwitchedOffPairs | None
         Collisions of the pairs not in the active list (None when not run).
     accept_disabled : bool
+    shard_size : int | None
+        Configurations per shard: shard ``i`` draws its configurations with the seed
+        ``SeedSequence([seed, i])`` (:mod:`elcaps.scale.shards`), whatever process runs it.
     """
 
     robot: str
@@ -304,6 +307,7 @@ class ValidationResult:
     seconds: dict[str, float]
     switched_off: SwitchedOffPairs | None = None
     accept_disabled: bool = False
+    shard_size: int | None = None
 
     @property
     def passed(self) -> bool:
@@ -315,6 +319,7 @@ class ValidationResult:
             "robot": self.robot,
             "samples": self.samples,
             "seed": self.seed,
+            "shard_size": self.shard_size,
             "distance_samples": self.distance_samples,
             "mesh_distance_samples": self.mesh_distance_samples,
             "pairs": len(self.pairs),

@@ -1,13 +1,13 @@
 """Validation of fitted shapes against coal on the robot's original collision meshes.
 
-For N seeded random configurations and every active link pair, the shapes' verdict (signed
-distance ≤ 0) is compared with coal's collision test on the meshes (through Pinocchio), and
-counted as a true/false positive/negative, per pair, in total and per configuration. On a subset
-of the configurations the shapes' distances are compared with coal's distances between the
-meshes' convex hulls (and optionally the meshes themselves): since every shape of a link
-contains that link's hull, ``shape distance ≤ hull distance ≤ mesh distance`` must hold, so the
-gap ``shape − hull`` is never positive (beyond 1e-9 m) and its median / 95th percentile show how
-tight the fit is. Finally every collision vertex of every link is tested against the union of
+For N seeded random configurations (drawn in shards, as a sharded run draws them) and every active
+link pair, the shapes' verdict (signed distance ≤ 0) is compared with coal's collision test on the
+meshes (through Pinocchio), and counted as a true/false positive/negative, per pair, in total and
+per configuration. On a subset of the configurations the shapes' distances are compared with coal's
+distances between the meshes' convex hulls (and optionally the meshes themselves): since every shape
+of a link contains that link's hull, ``shape distance ≤ hull distance ≤ mesh distance`` must hold,
+so the gap ``shape − hull`` is never positive (beyond 1e-9 m) and its median / 95th percentile show
+how tight the fit is. Finally every collision vertex of every link is tested against the union of
 that link's shapes (enclosure).
 
 Two kinds of missed collision are counted. (a) False negatives: an active pair whose meshes
@@ -32,10 +32,14 @@ from __future__ import annotations
 import time
 from collections.abc import Mapping
 
+import numpy as np
+
+from .._progress import check_count
 from ..body import BodyModel
 from ..errors import InvalidValueError
 from ..robot.model import Robot
-from .engine import assemble, measure, prepare
+from ..scale.shards import DEFAULT_SHARD_SIZE
+from .engine import prepare, run_in_process
 from .measures import (
     ENCLOSURE_TOL,
     VERDICT_CUTOFF,
@@ -62,6 +66,8 @@ def validate_models(
     accept_disabled: bool = False,
     switched_off: bool = True,
     exact: str | None = None,
+    shard_size: int = DEFAULT_SHARD_SIZE,
+    configurations: np.ndarray | None = None,
 ) -> ValidationResult:
     """Validate several models of ``robot`` on the same configurations and the same pairs.
 
@@ -69,8 +75,10 @@ def validate_models(
     ----------
     robot : the robot.
     models : {name: BodyModel}; the first model's ``pairs`` are the pairs compared for all.
-    samples : N random configurations (``robot.random_configurations(N, seed)``).
-    seed : the seed of the configurations.
+    samples : N random configurations, drawn in shards of ``shard_size``: shard ``i`` is
+        ``robot.random_configurations(size, seed=shard_seed(seed, i))`` (:mod:`elcaps.scale.shards`),
+        the configurations a sharded run (``elcaps.scale.ValidationJob``) draws on any number of workers.
+    seed : the seed of the run.
     distance_samples : how many of them (the first ones) get hull distances.
     mesh_distance_samples : how many of them get mesh distances (about 0.2 s each on Talos).
     progress : show tqdm progress bars on stderr.
@@ -83,18 +91,22 @@ def validate_models(
     exact : None, ``"hulls"`` or ``"meshes"``: also measure every fit with the exact tier
         (``Checker(robot, body, exact=exact).colliding_pairs``): its free rejection, the pairs
         responsible and its false negatives (a false negative of the tier fails the fit).
+    shard_size : configurations per shard (default 500).
+    configurations : (N, nq) configurations to validate on instead of drawing them (``samples`` and
+        ``seed`` are then unused; the result's ``samples`` is N and its ``shard_size`` None).
 
     Returns
     -------
     ValidationResult
     """
-    t_start = time.perf_counter()
+    shard_size = check_count("shard_size", shard_size, 1)
+    if configurations is not None:
+        configurations, _ = robot.check_configurations(configurations)
+        samples = len(configurations)
     setup = prepare(robot, models, samples=samples, seed=seed, distance_samples=distance_samples,
                     mesh_distance_samples=mesh_distance_samples, distance_function=distance_function,
                     fit_seconds=fit_seconds, accept_disabled=accept_disabled, switched_off=switched_off, exact=exact)
-    Q = robot.random_configurations(setup.samples, setup.seed)
-    piece = measure(setup, Q, 0, progress=progress)
-    return assemble(setup, piece, elapsed=time.perf_counter() - t_start)
+    return run_in_process(setup, shard_size, progress=progress, configurations=configurations)
 
 
 def fit_models(robot: Robot, body: BodyModel | None = None, capsule: bool = True
@@ -131,6 +143,7 @@ def validate(
     progress: bool = False,
     accept_disabled: bool = False,
     exact: str | None = None,
+    shard_size: int = DEFAULT_SHARD_SIZE,
 ) -> ValidationResult:
     """Validate a model of ``robot`` (fitted with ``shapes="auto"`` if None) against coal on the meshes.
 
@@ -149,6 +162,7 @@ def validate(
         are counted but do not fail the validation.
     exact : None, ``"hulls"`` or ``"meshes"``: also the free rejection with the exact tier
         (see :func:`validate_models`).
+    shard_size : configurations per shard (see :func:`validate_models`).
 
     Returns
     -------
@@ -159,7 +173,8 @@ def validate(
     models, fit_seconds = fit_models(robot, body, capsule)
     return validate_models(robot, models, samples=samples, seed=seed, distance_samples=distance_samples,
                            mesh_distance_samples=mesh_distance_samples, progress=progress,
-                           fit_seconds=fit_seconds, accept_disabled=accept_disabled, exact=exact)
+                           fit_seconds=fit_seconds, accept_disabled=accept_disabled, exact=exact,
+                           shard_size=shard_size)
 
 
 __all__ = [

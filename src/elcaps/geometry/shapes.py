@@ -75,12 +75,11 @@ ORTHONORMAL_TO_ROUNDING = 8 * np.finfo(np.float64).eps  # |RᵀR − I| of a rot
 
 def _rotation(value: Any) -> np.ndarray:
     arr = _numbers("rotation", value, (3, 3), "a 3x3 rotation matrix")
-    if np.abs(arr.T @ arr - np.eye(3)).max() > ROTATION_TOLERANCE or np.linalg.det(arr) < 0:
+    error = np.abs(arr.T @ arr - np.eye(3)).max()
+    if error > ROTATION_TOLERANCE or np.linalg.det(arr) < 0:
         raise InvalidValueError("rotation", value.tolist() if hasattr(value, "tolist") else value,
-                                f"an orthonormal 3x3 matrix (|RᵀR − I| ≤ {ROTATION_TOLERANCE:g}) "
-                                "with determinant +1")
-    # Re-orthonormalise (the kernels want an exact rotation) unless orthonormal to rounding: same bits on reload.
-    if np.abs(arr.T @ arr - np.eye(3)).max() > ORTHONORMAL_TO_ROUNDING:
+                                f"an orthonormal 3x3 matrix (|RᵀR − I| ≤ {ROTATION_TOLERANCE:g}) with determinant +1")
+    if error > ORTHONORMAL_TO_ROUNDING:  # the kernels want an exact rotation; else the same bits on reload
         u, _, vt = np.linalg.svd(arr)
         arr = u @ vt
     arr.flags.writeable = False

@@ -227,7 +227,7 @@ def union_volume(shapes: list[Shape], rng: np.random.Generator, samples: int = 4
     return float(np.prod(hi - lo) * union_contains(shapes, rng.uniform(lo, hi, size=(samples, 3))).mean())
 
 
-@pytest.mark.slow
+@pytest.mark.heavy  # 61 s here; refinement in the default run: test_refinement_keeps_enclosure_and_cuts_false_positives
 def test_talos_refined(talos, talos_auto):
     refined = fit(talos, refine=1)
     for link in talos.links:

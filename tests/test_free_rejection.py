@@ -102,7 +102,7 @@ def test_shipped_model_not_worse_than_fresh_fit(name):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["talos", "g1"])
+@pytest.mark.parametrize("name", ["talos", pytest.param("g1", marks=pytest.mark.heavy)])  # g1: 29 s here
 def test_shipped_humanoid_not_worse_than_fresh_fit(name):
     _compare_with_fresh_fit(name)
 

@@ -90,7 +90,7 @@ def test_generated_pairs_hide_no_collision(load_cached, matrices, name):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["talos", "g1"])
+@pytest.mark.parametrize("name", ["talos", pytest.param("g1", marks=pytest.mark.heavy)])  # g1: 73 s here
 def test_generated_pairs_hide_no_collision_humanoids(load_cached, matrices, name):
     robot = load_cached(name)
     assert_nothing_hidden(robot, matrices(name, 2000), samples=3000, seed=99)

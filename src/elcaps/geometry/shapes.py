@@ -32,11 +32,11 @@ SPHERE, CAPSULE, ELLIPSOID, ELLIPTICAL_CAPSULE = 0, 1, 2, 3
 KIND_NAMES = ("sphere", "capsule", "ellipsoid", "elliptical_capsule")
 PACKED_SIZE = 16
 
-# Slots of the packed (16,) form. Rotation entry (r, c) is at P_ROT + 3 r + c; its third column
-# (the shape's axis z) is at P_AXIS_X, P_AXIS_Y, P_AXIS_Z.
-P_CENTER = 0  # center x, y, z: P_CENTER .. P_CENTER + 2
-P_ROT = 3  # rotation, row-major: P_ROT .. P_ROT + 8
-P_AXIS_X, P_AXIS_Y, P_AXIS_Z = 5, 8, 11
+# Slots of the packed (16,) form: center P_CX..P_CZ, rotation entry (r, c) at P_Rrc = P_ROT + 3 r + c
+# (row-major), its third column (the shape's axis z) also named P_AXIS_X, P_AXIS_Y, P_AXIS_Z.
+P_CENTER, P_ROT = 0, 3
+P_CX, P_CY, P_CZ, P_R00, P_R01, P_R02, P_R10, P_R11, P_R12, P_R20, P_R21, P_R22 = range(12)
+P_AXIS_X, P_AXIS_Y, P_AXIS_Z = P_R02, P_R12, P_R22
 P_A, P_B, P_C = 12, 13, 14  # semi-axes
 P_HALF = 15  # half the cylinder length
 P_RADII = slice(P_A, P_C + 1)  # (Python only: a, b, c)

@@ -25,6 +25,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ..shapes import P_CX, P_CY, P_CZ
 from .support import ShapeData, support_of
 
 GJK_TOL = 1e-11
@@ -328,8 +329,8 @@ def gjk(pa, core_a, pb, core_b, wa, wb):
     Writes the witness points into ``wa`` (3,) and ``wb`` (3,). Returns ``(intersecting, distance,
     iterations)`` (:func:`gjk_distance` on the shapes' supports, first direction: the centres').
     """
-    return gjk_distance(ShapeData(pa, core_a), ShapeData(pb, core_b), pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2],
-                        wa, wb)
+    return gjk_distance(ShapeData(pa, core_a), ShapeData(pb, core_b), pb[P_CX] - pa[P_CX], pb[P_CY] - pa[P_CY],
+                        pb[P_CZ] - pa[P_CZ], wa, wb)
 
 
 @njit(cache=True, error_model="numpy")
@@ -338,5 +339,5 @@ def gjk_overlap(pa, core_a, pb, core_b, margin) -> bool:
 
     With ``margin`` = the sum of the core radii this is the collision decision ``signed distance < 0``.
     """
-    return gjk_within(ShapeData(pa, core_a), ShapeData(pb, core_b), pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2],
-                      margin, -1, -1)[0]
+    return gjk_within(ShapeData(pa, core_a), ShapeData(pb, core_b), pb[P_CX] - pa[P_CX], pb[P_CY] - pa[P_CY],
+                      pb[P_CZ] - pa[P_CZ], margin, -1, -1)[0]

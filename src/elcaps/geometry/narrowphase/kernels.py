@@ -32,7 +32,27 @@ import math
 import numpy as np
 from numba import njit
 
-from ..shapes import P_A, P_B, P_C, P_HALF
+from ..shapes import (
+    P_A,
+    P_AXIS_X,
+    P_AXIS_Y,
+    P_AXIS_Z,
+    P_B,
+    P_C,
+    P_CX,
+    P_CY,
+    P_CZ,
+    P_HALF,
+    P_R00,
+    P_R01,
+    P_R02,
+    P_R10,
+    P_R11,
+    P_R12,
+    P_R20,
+    P_R21,
+    P_R22,
+)
 from .ellipse import closest_point_ellipsoid
 from .epa import epa
 from .gjk import gjk, gjk_overlap
@@ -60,16 +80,16 @@ def _finish(cax, cay, caz, cbx, cby, cbz, ra, rb, fx, fy, fz, wa, wb, normal):
 
 @njit(cache=True, error_model="numpy")
 def _sphere_sphere(pa, pb, wa, wb, normal):
-    return _finish(pa[0], pa[1], pa[2], pb[0], pb[1], pb[2], pa[P_A], pb[P_A], 0.0, 0.0, 1.0,
+    return _finish(pa[P_CX], pa[P_CY], pa[P_CZ], pb[P_CX], pb[P_CY], pb[P_CZ], pa[P_A], pb[P_A], 0.0, 0.0, 1.0,
                    wa, wb, normal)
 
 
 @njit(cache=True, error_model="numpy")
 def _sphere_capsule(pa, pb, wa, wb, normal):
     qx, qy, qz, dx, dy, dz = axis_segment(pb)
-    t = point_segment_param(pa[0], pa[1], pa[2], qx, qy, qz, dx, dy, dz)
-    fx, fy, fz = any_perpendicular(pb[5], pb[8], pb[11])
-    return _finish(pa[0], pa[1], pa[2], qx + t * dx, qy + t * dy, qz + t * dz, pa[P_A], pb[P_A],
+    t = point_segment_param(pa[P_CX], pa[P_CY], pa[P_CZ], qx, qy, qz, dx, dy, dz)
+    fx, fy, fz = any_perpendicular(pb[P_AXIS_X], pb[P_AXIS_Y], pb[P_AXIS_Z])
+    return _finish(pa[P_CX], pa[P_CY], pa[P_CZ], qx + t * dx, qy + t * dy, qz + t * dz, pa[P_A], pb[P_A],
                    fx, fy, fz, wa, wb, normal)
 
 
@@ -79,14 +99,14 @@ def _capsule_capsule(pa, pb, wa, wb, normal):
     q0x, q0y, q0z, d2x, d2y, d2z = axis_segment(pb)
     s, t = segment_segment_params(p0x, p0y, p0z, d1x, d1y, d1z, q0x, q0y, q0z, d2x, d2y, d2z)
     # fallback normal when the axes meet: the common perpendicular, else any perpendicular
-    nx = pa[8] * pb[11] - pa[11] * pb[8]
-    ny = pa[11] * pb[5] - pa[5] * pb[11]
-    nz = pa[5] * pb[8] - pa[8] * pb[5]
+    nx = pa[P_R12] * pb[P_R22] - pa[P_R22] * pb[P_R12]
+    ny = pa[P_R22] * pb[P_R02] - pa[P_R02] * pb[P_R22]
+    nz = pa[P_R02] * pb[P_R12] - pa[P_R12] * pb[P_R02]
     nn = math.sqrt(nx * nx + ny * ny + nz * nz)
     if nn > 1e-12:
         fx, fy, fz = nx / nn, ny / nn, nz / nn
     else:
-        fx, fy, fz = any_perpendicular(pa[5], pa[8], pa[11])
+        fx, fy, fz = any_perpendicular(pa[P_AXIS_X], pa[P_AXIS_Y], pa[P_AXIS_Z])
     return _finish(p0x + s * d1x, p0y + s * d1y, p0z + s * d1z,
                    q0x + t * d2x, q0y + t * d2y, q0z + t * d2z, pa[P_A], pb[P_A], fx, fy, fz,
                    wa, wb, normal)
@@ -95,25 +115,25 @@ def _capsule_capsule(pa, pb, wa, wb, normal):
 @njit(cache=True, error_model="numpy")
 def _sphere_ellipsoid(pa, pb, wa, wb, normal):
     """Sphere A against ellipsoid B by Eberly's point–ellipsoid distance."""
-    rx, ry, rz = pa[0] - pb[0], pa[1] - pb[1], pa[2] - pb[2]
-    y0 = pb[3] * rx + pb[6] * ry + pb[9] * rz
-    y1 = pb[4] * rx + pb[7] * ry + pb[10] * rz
-    y2 = pb[5] * rx + pb[8] * ry + pb[11] * rz
+    rx, ry, rz = pa[P_CX] - pb[P_CX], pa[P_CY] - pb[P_CY], pa[P_CZ] - pb[P_CZ]
+    y0 = pb[P_R00] * rx + pb[P_R10] * ry + pb[P_R20] * rz
+    y1 = pb[P_R01] * rx + pb[P_R11] * ry + pb[P_R21] * rz
+    y2 = pb[P_R02] * rx + pb[P_R12] * ry + pb[P_R22] * rz
     a, b, c = pb[P_A], pb[P_B], pb[P_C]
     x0, x1, x2, sd = closest_point_ellipsoid(a, b, c, y0, y1, y2)
     g0, g1, g2 = x0 / (a * a), x1 / (b * b), x2 / (c * c)
     gn = math.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
     g0, g1, g2 = g0 / gn, g1 / gn, g2 / gn
     # normal from A to B = minus the outward normal of B at the closest point
-    nx = -(pb[3] * g0 + pb[4] * g1 + pb[5] * g2)
-    ny = -(pb[6] * g0 + pb[7] * g1 + pb[8] * g2)
-    nz = -(pb[9] * g0 + pb[10] * g1 + pb[11] * g2)
+    nx = -(pb[P_R00] * g0 + pb[P_R01] * g1 + pb[P_R02] * g2)
+    ny = -(pb[P_R10] * g0 + pb[P_R11] * g1 + pb[P_R12] * g2)
+    nz = -(pb[P_R20] * g0 + pb[P_R21] * g1 + pb[P_R22] * g2)
     normal[0], normal[1], normal[2] = nx, ny, nz
     ra = pa[P_A]
-    wa[0], wa[1], wa[2] = pa[0] + ra * nx, pa[1] + ra * ny, pa[2] + ra * nz
-    wb[0] = pb[0] + pb[3] * x0 + pb[4] * x1 + pb[5] * x2
-    wb[1] = pb[1] + pb[6] * x0 + pb[7] * x1 + pb[8] * x2
-    wb[2] = pb[2] + pb[9] * x0 + pb[10] * x1 + pb[11] * x2
+    wa[0], wa[1], wa[2] = pa[P_CX] + ra * nx, pa[P_CY] + ra * ny, pa[P_CZ] + ra * nz
+    wb[0] = pb[P_CX] + pb[P_R00] * x0 + pb[P_R01] * x1 + pb[P_R02] * x2
+    wb[1] = pb[P_CY] + pb[P_R10] * x0 + pb[P_R11] * x1 + pb[P_R12] * x2
+    wb[2] = pb[P_CZ] + pb[P_R20] * x0 + pb[P_R21] * x1 + pb[P_R22] * x2
     return sd - ra
 
 
@@ -243,9 +263,8 @@ def _value_general(kind_a, ta, kind_b, tb, newton_failed=False) -> float:
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _as_tuple(p):
-    return (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[P_A], p[P_B],
-            p[P_C], p[P_HALF])
+def _as_tuple(p):  # every slot of the packed row, in order
+    return (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12], p[13], p[14], p[15])
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -306,10 +325,10 @@ def general_value_bounded(kind_a, pa, kind_b, pb, bound) -> float:
 @njit(cache=True, inline="always", error_model="numpy")
 def _inside(p, x, y, z) -> bool:
     """Whether the point lies strictly inside the packed shape ``p`` (any kind)."""
-    rx, ry, rz = x - p[0], y - p[1], z - p[2]
-    y0 = (p[3] * rx + p[6] * ry + p[9] * rz) / p[P_A]
-    y1 = (p[4] * rx + p[7] * ry + p[10] * rz) / p[P_B]
-    y2 = max(abs(p[5] * rx + p[8] * ry + p[11] * rz) - p[P_HALF], 0.0)
+    rx, ry, rz = x - p[P_CX], y - p[P_CY], z - p[P_CZ]
+    y0 = (p[P_R00] * rx + p[P_R10] * ry + p[P_R20] * rz) / p[P_A]
+    y1 = (p[P_R01] * rx + p[P_R11] * ry + p[P_R21] * rz) / p[P_B]
+    y2 = max(abs(p[P_R02] * rx + p[P_R12] * ry + p[P_R22] * rz) - p[P_HALF], 0.0)
     if y2 > 0.0:
         if not p[P_C] > 0.0:
             return False  # (c > 0 for valid shapes; guards the division)

@@ -27,7 +27,27 @@ import math
 import numpy as np
 from numba import njit
 
-from ..shapes import P_A, P_B, P_C, P_HALF
+from ..shapes import (
+    P_A,
+    P_AXIS_X,
+    P_AXIS_Y,
+    P_AXIS_Z,
+    P_B,
+    P_C,
+    P_CX,
+    P_CY,
+    P_CZ,
+    P_HALF,
+    P_R00,
+    P_R01,
+    P_R02,
+    P_R10,
+    P_R11,
+    P_R12,
+    P_R20,
+    P_R21,
+    P_R22,
+)
 from .segment import axis_segment
 from .segment import segment_segment_params as _seg_params  # (the one segment–segment kernel)
 
@@ -39,29 +59,29 @@ FLAT_CAP = 0.02  # c / min(a, b) below which an end cap counts as flat (see newt
 @njit(cache=True, inline="always", error_model="numpy")
 def _ell(p, nx, ny, nz):
     """``(z·n, σ(n), e(n))`` with ``e = M n / σ`` the ellipsoid's support point (world, centred)."""
-    l0 = p[3] * nx + p[6] * ny + p[9] * nz
-    l1 = p[4] * nx + p[7] * ny + p[10] * nz
-    l2 = p[5] * nx + p[8] * ny + p[11] * nz
+    l0 = p[P_R00] * nx + p[P_R10] * ny + p[P_R20] * nz
+    l1 = p[P_R01] * nx + p[P_R11] * ny + p[P_R21] * nz
+    l2 = p[P_R02] * nx + p[P_R12] * ny + p[P_R22] * nz
     s0 = p[P_A] * p[P_A] * l0
     s1 = p[P_B] * p[P_B] * l1
     s2 = p[P_C] * p[P_C] * l2
     sig = math.sqrt(s0 * l0 + s1 * l1 + s2 * l2)
     isig = 1.0 / sig
-    ex = (p[3] * s0 + p[4] * s1 + p[5] * s2) * isig
-    ey = (p[6] * s0 + p[7] * s1 + p[8] * s2) * isig
-    ez = (p[9] * s0 + p[10] * s1 + p[11] * s2) * isig
+    ex = (p[P_R00] * s0 + p[P_R01] * s1 + p[P_R02] * s2) * isig
+    ey = (p[P_R10] * s0 + p[P_R11] * s1 + p[P_R12] * s2) * isig
+    ez = (p[P_R20] * s0 + p[P_R21] * s1 + p[P_R22] * s2) * isig
     return l2, sig, ex, ey, ez
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _tangent_hess(p, sig, ex, ey, ez, t1x, t1y, t1z, t2x, t2y, t2z):
     """Tangent-plane entries ``(h11, h22, h12)`` of ``De = (M − e eᵀ) / σ``, ``M = R diag(r²) Rᵀ``."""
-    u0 = p[3] * t1x + p[6] * t1y + p[9] * t1z
-    u1 = p[4] * t1x + p[7] * t1y + p[10] * t1z
-    u2 = p[5] * t1x + p[8] * t1y + p[11] * t1z
-    w0 = p[3] * t2x + p[6] * t2y + p[9] * t2z
-    w1 = p[4] * t2x + p[7] * t2y + p[10] * t2z
-    w2 = p[5] * t2x + p[8] * t2y + p[11] * t2z
+    u0 = p[P_R00] * t1x + p[P_R10] * t1y + p[P_R20] * t1z
+    u1 = p[P_R01] * t1x + p[P_R11] * t1y + p[P_R21] * t1z
+    u2 = p[P_R02] * t1x + p[P_R12] * t1y + p[P_R22] * t1z
+    w0 = p[P_R00] * t2x + p[P_R10] * t2y + p[P_R20] * t2z
+    w1 = p[P_R01] * t2x + p[P_R11] * t2y + p[P_R21] * t2z
+    w2 = p[P_R02] * t2x + p[P_R12] * t2y + p[P_R22] * t2z
     a2, b2, c2 = p[P_A] * p[P_A], p[P_B] * p[P_B], p[P_C] * p[P_C]
     e1 = ex * t1x + ey * t1y + ez * t1z
     e2 = ex * t2x + ey * t2y + ez * t2z
@@ -77,7 +97,7 @@ def separation_bound(pa, pb, nx, ny, nz) -> float:
     """``L(n)`` for a unit ``n`` (from A towards B): a lower bound of the signed distance."""
     la, siga, _, _, _ = _ell(pa, nx, ny, nz)
     lb, sigb, _, _, _ = _ell(pb, nx, ny, nz)
-    return ((pb[0] - pa[0]) * nx + (pb[1] - pa[1]) * ny + (pb[2] - pa[2]) * nz
+    return ((pb[P_CX] - pa[P_CX]) * nx + (pb[P_CY] - pa[P_CY]) * ny + (pb[P_CZ] - pa[P_CZ]) * nz
             - pa[P_HALF] * abs(la) - pb[P_HALF] * abs(lb) - siga - sigb)
 
 
@@ -126,10 +146,10 @@ def newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b):
     When not ``ok`` the last support points are returned (distance 0): on overlapping shapes
     Newton moves towards the penetration witnesses, which often lie inside the other shape.
     """
-    dx, dy, dz = pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]
+    dx, dy, dz = pb[P_CX] - pa[P_CX], pb[P_CY] - pa[P_CY], pb[P_CZ] - pa[P_CZ]
     hla, hlb = pa[P_HALF], pb[P_HALF]
-    zax, zay, zaz = pa[5], pa[8], pa[11]
-    zbx, zby, zbz = pb[5], pb[8], pb[11]
+    zax, zay, zaz = pa[P_AXIS_X], pa[P_AXIS_Y], pa[P_AXIS_Z]
+    zbx, zby, zbz = pb[P_AXIS_X], pb[P_AXIS_Y], pb[P_AXIS_Z]
     if hla <= 0.0:
         act_a = False
         sa = 0.0
@@ -165,12 +185,12 @@ def newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b):
                 sb = sg
         csa = min(max(sa, -1.0), 1.0)
         csb = min(max(sb, -1.0), 1.0)
-        wax = pa[0] + hla * csa * zax + eax
-        way = pa[1] + hla * csa * zay + eay
-        waz = pa[2] + hla * csa * zaz + eaz
-        wbx = pb[0] - hlb * csb * zbx - ebx
-        wby = pb[1] - hlb * csb * zby - eby
-        wbz = pb[2] - hlb * csb * zbz - ebz
+        wax = pa[P_CX] + hla * csa * zax + eax
+        way = pa[P_CY] + hla * csa * zay + eay
+        waz = pa[P_CZ] + hla * csa * zaz + eaz
+        wbx = pb[P_CX] - hlb * csb * zbx - ebx
+        wby = pb[P_CY] - hlb * csb * zby - eby
+        wbz = pb[P_CZ] - hlb * csb * zbz - ebz
         vx, vy, vz = wbx - wax, wby - way, wbz - waz
         u = math.sqrt(vx * vx + vy * vy + vz * vz)
         low = nx * dx + ny * dy + nz * dz - hla * abs(l2a) - hlb * abs(l2b) - siga - sigb
@@ -303,13 +323,13 @@ def newton_flat_caps(pa, pb):
     Newton converges. Tries A's axis, then B's; returns the first certified result, else the last
     failure (``ok`` False), in the format of :func:`newton_distance`.
     """
-    dx, dy, dz = pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]
+    dx, dy, dz = pb[P_CX] - pa[P_CX], pb[P_CY] - pa[P_CY], pb[P_CZ] - pa[P_CZ]
     r = (False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0)
     for side in range(2):
         p = pa if side == 0 else pb
         if not (p[P_HALF] > 0.0 and p[P_C] < FLAT_CAP * min(p[P_A], p[P_B])):
             continue
-        zx, zy, zz = p[5], p[8], p[11]
+        zx, zy, zz = p[P_AXIS_X], p[P_AXIS_Y], p[P_AXIS_Z]
         g = 1.0 if zx * dx + zy * dy + zz * dz >= 0.0 else -1.0
         # (bool(False), not False: a literal would compile newton_distance a second time)
         r = newton_distance(pa, pb, g * zx, g * zy, g * zz, 0.0, bool(False), 0.0, bool(False))  # noqa: UP018

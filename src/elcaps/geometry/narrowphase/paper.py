@@ -50,7 +50,7 @@ import math
 
 from numba import njit
 
-from ..shapes import P_A, P_B, P_C, P_HALF
+from ..shapes import P_A, P_B, P_C, P_CX, P_CY, P_CZ, P_HALF
 from .ellipse import closest_point_ellipse, closest_point_ellipsoid
 
 NAN = math.nan
@@ -172,7 +172,7 @@ def paper_details(kind_p, pp, kind_q, pq):
         pt = (p0x + mu_t * upx, p0y + mu_t * upy, p0z + mu_t * upz)
         pb = (p0x + mu_b * upx, p0y + mu_b * upy, p0z + mu_b * upz)
         d_t = math.sqrt((pt[0] - q0x) ** 2 + (pt[1] - q0y) ** 2 + (pt[2] - q0z) ** 2)
-        d_b = math.sqrt((pb[0] - q1x) ** 2 + (pb[1] - q1y) ** 2 + (pb[2] - q1z) ** 2)
+        d_b = math.sqrt((pb[P_CX] - q1x) ** 2 + (pb[P_CY] - q1y) ** 2 + (pb[P_CZ] - q1z) ** 2)
     else:
         a, b, c = pq[P_A], pq[P_B], pq[P_C]
         x0, y0, z0 = _local(pq, p0x, p0y, p0z)

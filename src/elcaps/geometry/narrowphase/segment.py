@@ -19,7 +19,7 @@ import math
 
 from numba import njit
 
-from ..shapes import P_HALF
+from ..shapes import P_CX, P_CY, P_CZ, P_HALF, P_R02, P_R12, P_R22
 
 PARALLEL_SIN2 = 1e-24
 DEGENERATE_LEN2 = 1e-30
@@ -30,8 +30,8 @@ def axis_segment(p):
     """The axis segment of a packed shape ``p`` (16,): first end point and full axis vector
     ``(p0x, p0y, p0z, dx, dy, dz)``, ``p0 = center - h z``, ``d = 2 h z``."""
     h = p[P_HALF]
-    return (p[0] - h * p[5], p[1] - h * p[8], p[2] - h * p[11],
-            2.0 * h * p[5], 2.0 * h * p[8], 2.0 * h * p[11])
+    return (p[P_CX] - h * p[P_R02], p[P_CY] - h * p[P_R12], p[P_CZ] - h * p[P_R22],
+            2.0 * h * p[P_R02], 2.0 * h * p[P_R12], 2.0 * h * p[P_R22])
 
 
 @njit(cache=True, inline="always", error_model="numpy")

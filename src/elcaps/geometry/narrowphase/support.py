@@ -25,7 +25,24 @@ from numba import njit, types
 from numba.core.errors import NumbaIRAssumptionWarning
 from numba.extending import overload
 
-from ..shapes import P_A, P_B, P_C, P_HALF
+from ..shapes import (
+    P_A,
+    P_B,
+    P_C,
+    P_CX,
+    P_CY,
+    P_CZ,
+    P_HALF,
+    P_R00,
+    P_R01,
+    P_R02,
+    P_R10,
+    P_R11,
+    P_R12,
+    P_R20,
+    P_R21,
+    P_R22,
+)
 
 _PYTHON_SUPPORTS: dict[type, Callable[..., Any]] = {}
 
@@ -70,19 +87,19 @@ def shape_support(data, mx, my, mz, hint):  # (no annotations: numba matches the
     """Farthest point of the shape ``data.p`` (16,) (its segment if ``data.core``) in direction ``m``
     -> (x, y, z, hint) (registered for :func:`support_of`; ``hint`` is returned unchanged)."""
     p = data.p
-    zx = p[5]
-    zy = p[8]
-    zz = p[11]
+    zx = p[P_R02]
+    zy = p[P_R12]
+    zz = p[P_R22]
     dz = mx * zx + my * zy + mz * zz
     hs = p[P_HALF]  # (no conditional expressions here: numba's IR inlining trips on their phi nodes)
     if dz < 0.0:
         hs = -hs
-    x = p[0] + hs * zx
-    y = p[1] + hs * zy
-    z = p[2] + hs * zz
+    x = p[P_CX] + hs * zx
+    y = p[P_CY] + hs * zy
+    z = p[P_CZ] + hs * zz
     if not data.core:
-        l0 = p[3] * mx + p[6] * my + p[9] * mz
-        l1 = p[4] * mx + p[7] * my + p[10] * mz
+        l0 = p[P_R00] * mx + p[P_R10] * my + p[P_R20] * mz
+        l1 = p[P_R01] * mx + p[P_R11] * my + p[P_R21] * mz
         a2 = p[P_A] * p[P_A]
         b2 = p[P_B] * p[P_B]
         c2 = p[P_C] * p[P_C]
@@ -94,9 +111,9 @@ def shape_support(data, mx, my, mz, hint):  # (no annotations: numba matches the
             s0 /= nrm
             s1 /= nrm
             s2 /= nrm
-            x += p[3] * s0 + p[4] * s1 + p[5] * s2
-            y += p[6] * s0 + p[7] * s1 + p[8] * s2
-            z += p[9] * s0 + p[10] * s1 + p[11] * s2
+            x += p[P_R00] * s0 + p[P_R01] * s1 + p[P_R02] * s2
+            y += p[P_R10] * s0 + p[P_R11] * s1 + p[P_R12] * s2
+            z += p[P_R20] * s0 + p[P_R21] * s1 + p[P_R22] * s2
     return x, y, z, hint
 
 

@@ -14,6 +14,17 @@ from elcaps.geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Shape,
 KINDS = ("sphere", "capsule", "ellipsoid", "elliptical_capsule")
 
 
+def quiet_robot(name: str):
+    """``load_robot(name)`` without the SRDF audit's warnings (tests that do not check them)."""
+    import warnings
+
+    from elcaps.robot.model import load_robot
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return load_robot(name)
+
+
 def random_rotation(rng: np.random.Generator) -> np.ndarray:
     return Rotation.random(random_state=rng.integers(2**31)).as_matrix()
 

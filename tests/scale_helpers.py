@@ -16,6 +16,20 @@ cloudpickle = pytest.importorskip("cloudpickle")
 cloudpickle.register_pickle_by_value(sys.modules[__name__])  # KillFirstShard goes to the workers by value
 
 
+class Interrupted(Exception):
+    """Raised by :func:`stop_after`: the driver stopped mid-run."""
+
+
+def stop_after(shards: int):
+    """An ``on_shard`` callback of :func:`elcaps.scale.run` that stops the run after ``shards`` shards."""
+
+    def on_shard(finished: int) -> None:
+        if finished == shards:
+            raise Interrupted
+
+    return on_shard
+
+
 def coal_counts(robot, pairs, Q):
     """(N, P) link-pair collisions from pin.computeCollisions on the meshes, the independent reference."""
     gm = robot.collision_model.copy()

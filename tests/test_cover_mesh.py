@@ -12,7 +12,6 @@
 from __future__ import annotations
 
 import json
-import warnings
 
 import numpy as np
 import pytest
@@ -23,17 +22,14 @@ from elcaps.errors import InvalidValueError, ModelFormatError
 from elcaps.fitting import fit
 from elcaps.fitting.cover import link_pieces, uncovered_pieces
 from elcaps.robot.mesh_oracle import MeshOracle
-from elcaps.robot.model import load_robot
 from elcaps.validation.validate import checker_distances
+from helpers import quiet_robot
 
 SAMPLES = 300
 SEED = 7
 
 
-def _robot(name: str):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return load_robot(name)
+_robot = quiet_robot
 
 
 _CACHE: dict[str, tuple] = {}

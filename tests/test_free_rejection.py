@@ -10,8 +10,6 @@
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 import pytest
 
@@ -22,18 +20,15 @@ from elcaps.fitting.clearance import swept_separators
 from elcaps.fitting.prepare import hull_vertices
 from elcaps.robot.files import shipped_model_path
 from elcaps.robot.mesh_oracle import MeshOracle
-from elcaps.robot.model import load_robot
 from elcaps.validation.overlap_pairs import always_overlapping_pairs
 from elcaps.validation.validate import checker_distances
+from helpers import quiet_robot
 
 SAMPLES = 300
 SEED = 7
 
 
-def _robot(name: str):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return load_robot(name)
+_robot = quiet_robot
 
 
 @pytest.fixture(scope="module")

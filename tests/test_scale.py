@@ -18,7 +18,7 @@ from elcaps.robot.files import shipped_model_path
 from elcaps.robot.structure import all_pairs
 from elcaps.scale import PairSamplingJob, ValidationJob, make_shards, run, shard_seed, validation_job
 from elcaps.validation.validate import validate_models
-from scale_helpers import coal_counts
+from scale_helpers import Interrupted, coal_counts, stop_after
 
 distributed = pytest.importorskip("distributed")
 
@@ -160,19 +160,10 @@ def test_a_killed_worker_gives_the_identical_result(in_process, cluster, tmp_pat
     assert result.computed == SAMPLES // SHARD
 
 
-class Interrupted(Exception):
-    pass
-
-
 def test_an_interrupted_run_resumes_to_the_identical_result(in_process, cluster, tmp_path, job):
     folder = tmp_path / "ck"
-
-    def stop_after_three(finished):
-        if finished == 3:
-            raise Interrupted
-
     with pytest.raises(Interrupted):
-        run(job, SAMPLES, SEED, shard_size=SHARD, checkpoint=folder, on_shard=stop_after_three)
+        run(job, SAMPLES, SEED, shard_size=SHARD, checkpoint=folder, on_shard=stop_after(3))
     assert len(list(folder.glob("shard-*.npz"))) == 3 and not list(folder.glob(".*tmp"))
     with pytest.raises(InvalidValueError, match="resume"):  # a folder holding a run is not overwritten
         run(job, SAMPLES, SEED, shard_size=SHARD, checkpoint=folder)

@@ -18,7 +18,7 @@ from elcaps.errors import InvalidValueError
 from elcaps.robot.files import shipped_model_path
 from elcaps.robot.structure import all_pairs
 from elcaps.scale import make_shards, run
-from scale_helpers import KillFirstShard, coal_counts
+from scale_helpers import Interrupted, KillFirstShard, coal_counts, stop_after
 
 distributed = pytest.importorskip("distributed")
 
@@ -93,21 +93,12 @@ def test_a_killed_worker_writes_the_identical_srdf(panda, in_process, cluster, t
     assert matrix.sharding["computed"] == SAMPLES // SHARD
 
 
-class Interrupted(Exception):
-    pass
-
-
 def test_an_interrupted_run_resumed_writes_the_identical_srdf(panda, in_process, cluster, tmp_path):
     folder = tmp_path / "ck"
-
-    def stop_after_two(finished):
-        if finished == 2:
-            raise Interrupted
-
     # the run generate_pairs makes (same job, seed, shard size), stopped by its driver after 2 shards
     with pytest.raises(Interrupted):
         run(pair_job(panda, all_pairs(panda)), SAMPLES, SEED, shard_size=SHARD, checkpoint=folder,
-            on_shard=stop_after_two)
+            on_shard=stop_after(2))
     with pytest.raises(InvalidValueError, match="resume"):
         generate_pairs(panda, samples=SAMPLES, seed=SEED, shard_size=SHARD, progress=False, checkpoint=str(folder))
     matrix = generate_pairs(panda, samples=SAMPLES, seed=SEED, shard_size=SHARD, progress=False,

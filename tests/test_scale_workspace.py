@@ -17,7 +17,7 @@ from elcaps.paper.workspace import arm_workspace
 from elcaps.paper.workspace_job import sharded_workspace, workspace_job
 from elcaps.robot.model import load_robot
 from elcaps.scale import run
-from scale_helpers import KillFirstShard
+from scale_helpers import Interrupted, KillFirstShard, stop_after
 
 distributed = pytest.importorskip("distributed")
 
@@ -85,21 +85,13 @@ def test_a_killed_worker_gives_arm_workspace(humanoid, reference, cluster, tmp_p
     assert done.computed == done.shards
 
 
-class Interrupted(Exception):
-    pass
-
-
 def test_an_interrupted_run_resumed_gives_arm_workspace(humanoid, reference, cluster, tmp_path):
     robot, bodies, joints, tip, elbow = humanoid
     folder = tmp_path / "ck"
     job = workspace_job(robot, bodies, joints, tip, elbow, STEP, q0=robot.neutral())
 
-    def stop_after_three(finished):
-        if finished == 3:
-            raise Interrupted
-
     with pytest.raises(Interrupted):  # the run sharded_workspace makes, stopped by its driver
-        run(job, reference.n_configurations, 0, shard_size=SHARD, checkpoint=folder, on_shard=stop_after_three)
+        run(job, reference.n_configurations, 0, shard_size=SHARD, checkpoint=folder, on_shard=stop_after(3))
     with pytest.raises(InvalidValueError, match="resume"):
         call(humanoid, shard_size=SHARD, checkpoint=str(folder))
     with pytest.raises(InvalidValueError, match="checkpoint"):  # another shard size is another run

@@ -287,8 +287,7 @@ def generate_pairs(
         totals = np.zeros(len(cands), dtype=np.int64)
         with progress_bar(samples, f"{robot.name} pairs ({oracle})", progress) as bar:
             for shard in make_shards(samples, DEFAULT_SHARD_SIZE, seed):
-                Q = robot.random_configurations(shard.size, seed=shard.seed)
-                totals += run(cands, Q, "", shown=False).sum(axis=0)
+                totals += run(cands, shard.configurations(robot), "", shown=False).sum(axis=0)
                 bar.update(shard.size)
         count = {p: int(c) for p, c in zip(cands, totals, strict=True)}
     rate = {p: k / samples for p, k in count.items()}

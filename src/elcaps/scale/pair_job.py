@@ -121,7 +121,7 @@ class PairSamplingJob:
     def run_shard(self, shard: Shard) -> ShardResult:
         """``samples`` (1,) and ``collisions`` (P,): configurations of the shard where each pair collides."""
         ctx = context(self)
-        Q = ctx.robot.random_configurations(shard.size, seed=shard.seed)
+        Q = shard.configurations(ctx.robot)
         hits = ctx.collide(Q) if ctx.pairs else np.zeros((len(Q), 0), dtype=bool)
         return {"samples": np.array([len(Q)], dtype=np.int64), "collisions": hits.sum(0).astype(np.int64)}
 

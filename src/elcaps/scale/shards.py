@@ -41,6 +41,10 @@ class Shard:
     size: int
     seed: int
 
+    def configurations(self, robot: Any) -> np.ndarray:
+        """The shard's (size, nq) configurations: ``robot.random_configurations(size, seed=seed)``."""
+        return robot.random_configurations(self.size, seed=self.seed)
+
 
 def shard_seed(seed: int, index: int) -> int:
     """The seed of shard ``index`` of a run seeded ``seed``: a 63-bit integer from ``SeedSequence([seed, index])``."""
@@ -74,7 +78,7 @@ def run_configurations(robot: Any, samples: int, seed: int = 0, shard_size: int 
     """The (samples, nq) configurations of a run, shard after shard: what ``validate``, ``generate_pairs``
     and their sharded runs (any number of workers) draw for ``samples``, ``seed`` and ``shard_size``."""
     shards = make_shards(samples, shard_size, seed)
-    return np.concatenate([robot.random_configurations(s.size, seed=s.seed) for s in shards])
+    return np.concatenate([s.configurations(robot) for s in shards])
 
 
 __all__ = ["DEFAULT_SHARD_SIZE", "Shard", "make_shards", "run_configurations", "shard_seed"]

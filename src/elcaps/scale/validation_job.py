@@ -128,10 +128,10 @@ class ValidationJob:
 
     def run_shard(self, shard: Shard) -> ShardResult:
         """The engine's piece of one shard (counts that add, gap values and patterns that concatenate)."""
-        from ..validation.engine import measure, shard_configurations
+        from ..validation.engine import measure
 
         setup = self._run_setup()
-        return measure(setup, shard_configurations(setup.robot, shard), shard.start)
+        return measure(setup, shard.configurations(setup.robot), shard.start)
 
     def merge(self, results: Sequence[ShardResult]) -> ShardResult:
         from ..validation.engine import merge_pieces

@@ -5,7 +5,7 @@
 and returns counts that add, plus the distance gaps of its rows (to concatenate in row order);
 :func:`merge_pieces` merges pieces in shard order and :func:`assemble` turns the merged pieces into
 a :class:`ValidationResult`. The run's configurations are drawn shard by shard
-(:func:`shard_configurations`, the seeds of :mod:`elcaps.scale.shards`), in this process
+(:meth:`elcaps.scale.shards.Shard.configurations`), in this process
 (:func:`run_in_process`) or on Dask workers (:class:`elcaps.scale.ValidationJob`): the same shards,
 so the same numbers whatever runs them.
 
@@ -217,11 +217,6 @@ def merge_pieces(pieces: list[Piece]) -> Piece:
     return merged
 
 
-def shard_configurations(robot: Robot, shard: Any) -> np.ndarray:
-    """The (shard.size, nq) configurations of one shard of a run (:class:`elcaps.scale.shards.Shard`)."""
-    return robot.random_configurations(shard.size, seed=shard.seed)
-
-
 def run_in_process(s: Setup, shard_size: int, progress: bool = False,
                    configurations: np.ndarray | None = None) -> ValidationResult:
     """Every shard of the run of ``s`` in this process, in index order, merged and assembled; or, with
@@ -233,7 +228,7 @@ def run_in_process(s: Setup, shard_size: int, progress: bool = False,
     pieces = []
     with progress_bar(s.samples, "validation (coal on the meshes, the shapes)", progress, unit="cfg") as bar:
         for shard in shards:
-            Q = shard_configurations(s.robot, shard) if configurations is None \
+            Q = shard.configurations(s.robot) if configurations is None \
                 else configurations[shard.start:shard.start + shard.size]
             pieces.append(measure(s, Q, shard.start))
             bar.update(shard.size)
@@ -302,5 +297,4 @@ def assemble(s: Setup, merged: Piece, elapsed: float = 0.0, shard_size: int | No
         shard_size=None if shard_size is None else int(shard_size))
 
 
-__all__ = ["Piece", "Setup", "assemble", "measure", "merge_pieces", "prepare", "run_in_process",
-           "shard_configurations"]
+__all__ = ["Piece", "Setup", "assemble", "measure", "merge_pieces", "prepare", "run_in_process"]

@@ -34,8 +34,8 @@ def add_scale_arguments(parser: argparse.ArgumentParser, shard_default: int = DE
 def scale_options(args: argparse.Namespace) -> ScaleOptions | None:
     """The sharded-run options of ``args``; None when no scale option was given (run as before).
 
-    ``--resume`` without ``--checkpoint`` is refused by :func:`elcaps.scale.run` (exit 2 through
-    the usual ElcapsError path).
+    ``--resume`` without ``--checkpoint`` is refused here, by :class:`ScaleOptions` (exit 2 through
+    the usual ElcapsError path), before the command loads or fits anything.
     """
     given = (args.workers is not None or args.scheduler is not None or args.checkpoint is not None or args.resume
              or args.shard_size is not None)

@@ -135,6 +135,9 @@ def run(args: argparse.Namespace) -> int:
 
     if args.out is not None:
         check_output_dir(args.out, "--out")  # before the workspace is computed
+    from .scale_args import scale_options
+
+    scale_options(args)  # bad scale options (--resume without --checkpoint) stop here, before any work
     overrides = _overrides(args.overrides)
     if overrides and args.robot != PAPER:
         raise InvalidValueError("--set", args.overrides, f"only with the robot {PAPER}")

@@ -49,6 +49,10 @@ class ScaleOptions:
     resume: bool = False
     shard_size: int | None = None
 
+    def __post_init__(self) -> None:  # refused here too, so the command line stops before fitting anything
+        if self.resume and self.checkpoint is None:
+            raise InvalidValueError("resume", self.resume, "a checkpoint folder to resume from (--checkpoint DIR)")
+
     def kwargs(self) -> dict[str, Any]:
         """The keyword arguments of :func:`run`."""
         return {"workers": self.workers, "scheduler": self.scheduler, "checkpoint": self.checkpoint,

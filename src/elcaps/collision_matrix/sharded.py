@@ -10,7 +10,6 @@ same seed; another shard size draws other configurations.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
@@ -35,10 +34,11 @@ def pair_job(robot: Robot, pairs: Sequence[Pair], oracle: str = "meshes", body: 
              package_dirs: Sequence[str] | None = None) -> PairSamplingJob:
     """The :class:`~elcaps.scale.PairSamplingJob` that counts ``pairs``' collisions on ``robot``
     (loaded again by name or URDF path on the workers; ``body`` sent as JSON for the shapes oracle)."""
-    from ..scale import PairSamplingJob, robot_spec
+    from ..scale import PairSamplingJob
+    from ..scale.worker_robot import model_text, robot_spec
 
     spec, free_flyer = robot_spec(robot)
-    text = json.dumps(body.to_dict(), sort_keys=True) if oracle == "shapes" and body is not None else None
+    text = model_text(body) if oracle == "shapes" and body is not None else None
     return PairSamplingJob(spec, pairs=tuple(pairs), package_dirs=tuple(str(d) for d in package_dirs or ()),
                            free_flyer=free_flyer, oracle=oracle, body=text, nq=robot.nq)
 

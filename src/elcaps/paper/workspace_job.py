@@ -88,25 +88,19 @@ class WorkspaceJob:
                 "overrides": [[n, v] for n, v in self.overrides]}
 
     def build(self) -> _Context:
-        import warnings
-
-        from ..body import BodyModel
-        from ..robot.model import load_robot
+        from ..scale.worker_robot import load_worker_robot, model_from_text
         from .workspace_grid import ArmGrid
 
         tmp = None
-        with warnings.catch_warnings():  # the driver's own load showed the robot's warnings already
-            warnings.simplefilter("ignore")
-            if self.overrides:
-                from .humanoid_files import write_robot_files
+        if self.overrides:  # the paper humanoid's files rebuilt with these dimensions
+            from .humanoid_files import write_robot_files
 
-                tmp = tempfile.TemporaryDirectory(prefix="elcaps-humanoid-")
-                robot = load_robot(write_robot_files(tmp.name, dict(self.overrides)))
-                robot.name = PAPER
-            else:
-                robot = load_robot(self.robot, package_dirs=list(self.package_dirs) or None,
-                                   free_flyer=self.free_flyer)
-        bodies = {n: BodyModel.from_dict(json.loads(text), f"<{n} body>") for n, text in self.bodies}
+            tmp = tempfile.TemporaryDirectory(prefix="elcaps-humanoid-")
+            robot = load_worker_robot(str(write_robot_files(tmp.name, dict(self.overrides))))
+            robot.name = PAPER
+        else:
+            robot = load_worker_robot(self.robot, self.package_dirs, self.free_flyer)
+        bodies = {n: model_from_text(text, n) for n, text in self.bodies}
         arm = ArmGrid.build(robot, bodies, self.joints, self.tip, self.elbow, self.step_deg, self.grid,
                             np.array(self.q0, dtype=np.float64), self.pairs)
         return _Context(arm, tmp)
@@ -164,12 +158,12 @@ def workspace_job(robot: Robot, bodies: Mapping[str, BodyModel], joints: Sequenc
     """The :class:`WorkspaceJob` of :func:`~elcaps.paper.workspace.arm_workspace`'s arguments; the
     workers load ``robot`` again by name or URDF path (:func:`elcaps.scale.robot_spec`), or rebuild the
     paper humanoid with ``overrides``."""
-    from ..scale import robot_spec
+    from ..scale.worker_robot import model_text, robot_spec
     from .workspace_grid import base_configuration
 
     spec, free_flyer = (PAPER, None) if overrides else robot_spec(robot)
     q = base_configuration(robot) if q0 is None else np.asarray(q0, dtype=np.float64)
-    return WorkspaceJob(spec, tuple((n, json.dumps(b.to_dict(), sort_keys=True)) for n, b in bodies.items()),
+    return WorkspaceJob(spec, tuple((n, model_text(b)) for n, b in bodies.items()),
                         tuple(joints), tip, elbow, float(step_deg), float(grid), tuple(float(v) for v in q),
                         None if pairs is None else tuple((str(a), str(b)) for a, b in pairs),
                         tuple(str(d) for d in package_dirs or ()), free_flyer,

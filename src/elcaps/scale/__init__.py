@@ -12,10 +12,11 @@ how many workers) the shards ran. See ``docs/scale.md``.
 >>> job.result(done.merged).passed                                          # doctest: +SKIP
 """
 
-from .pair_job import PairSamplingJob, robot_spec
+from .pair_job import PairSamplingJob
 from .runner import RunResult, ScaleOptions, run
 from .shards import Shard, make_shards, run_configurations, shard_seed
 from .validation_job import ValidationJob, validation_job
+from .worker_robot import robot_spec
 
 __all__ = ["PairSamplingJob", "RunResult", "ScaleOptions", "Shard", "ValidationJob", "make_shards", "robot_spec",
            "run", "run_configurations", "shard_seed", "validation_job"]

@@ -8,7 +8,6 @@ kB). :func:`elcaps.collision_matrix.generate_pairs` applies its decision rules t
 from __future__ import annotations
 
 import hashlib
-import warnings
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -17,26 +16,12 @@ import numpy as np
 from ..errors import InvalidValueError
 from .jobs import ShardResult, context
 from .shards import Shard
+from .worker_robot import load_worker_robot, model_from_text, robot_spec
 
 if TYPE_CHECKING:
-    from ..robot.model import Robot
+    pass
 
 ORACLES = ("meshes", "shapes")
-
-
-def robot_spec(robot: Robot) -> tuple[str, bool]:
-    """What a worker needs to load ``robot`` again: (known name or URDF path, free flyer)."""
-    from ..robot.files import KNOWN_ROBOTS, known_robot_paths
-
-    model = robot.model
-    free_flyer = model.njoints > 1 and model.joints[1].shortname() == "JointModelFreeFlyer"
-    if robot.name in KNOWN_ROBOTS:
-        try:
-            if known_robot_paths(robot.name)[0].resolve() == robot.urdf_path.resolve():
-                return robot.name, free_flyer
-        except OSError:  # pragma: no cover - example-robot-data missing
-            pass
-    return str(robot.urdf_path.resolve()), free_flyer
 
 
 @dataclass(frozen=True)
@@ -57,7 +42,7 @@ class PairSamplingJob:
     package_dirs : extra folders for ``package://`` URIs, on the workers.
     free_flyer : load the robot with a free-flyer root (None: ``load_robot``'s default for it).
     oracle : ``"meshes"`` (coal on the collision meshes) or ``"shapes"`` (the shapes of ``body``).
-    body : the model's JSON text (``json.dumps(BodyModel.to_dict())``) for the shapes oracle.
+    body : the model's JSON text (``worker_robot.model_text(body)``) for the shapes oracle.
     nq : if given, a worker whose robot has another ``nq`` refuses the job (a robot loaded otherwise).
     """
 
@@ -95,27 +80,18 @@ class PairSamplingJob:
                 "body_sha256": self.body_digest}
 
     def build(self) -> _PairContext:
-        from ..robot.model import load_robot
         from ..robot.structure import all_pairs
 
-        with warnings.catch_warnings():  # the driver's own load showed the SRDF's warnings already
-            warnings.simplefilter("ignore")
-            robot = load_robot(self.robot, package_dirs=list(self.package_dirs) or None, free_flyer=self.free_flyer)
-        if self.nq is not None and robot.nq != self.nq:
-            raise InvalidValueError("robot", self.robot, f"a robot with nq = {self.nq} (it loads with nq = "
-                                    f"{robot.nq}: another free-flyer or mimic setting?)")
+        robot = load_worker_robot(self.robot, self.package_dirs, self.free_flyer, nq=self.nq)
         pairs = list(self.pairs) if self.pairs is not None else all_pairs(robot)
         if self.oracle == "meshes":
             from ..robot.mesh_oracle import MeshOracle
 
             oracle = MeshOracle(robot, pairs)
             return _PairContext(robot, pairs, oracle.collisions)
-        import json
-
-        from ..body import BodyModel
         from ..collision_matrix.sampling import ShapeOracle
 
-        body = BodyModel.from_dict(json.loads(self.body or "{}"), "<job body>")
+        body = model_from_text(self.body or "{}", "body")
         return _PairContext(robot, pairs, ShapeOracle(robot, body, pairs))
 
     def run_shard(self, shard: Shard) -> ShardResult:
@@ -132,4 +108,4 @@ class PairSamplingJob:
                                                                                    strict=True)]}
 
 
-__all__ = ["PairSamplingJob", "robot_spec"]
+__all__ = ["PairSamplingJob", "robot_spec"]  # robot_spec: also from its home, .worker_robot

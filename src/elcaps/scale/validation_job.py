@@ -13,8 +13,6 @@ and the switched-off-pair audit included (both computed by the driver, once per 
 from __future__ import annotations
 
 import hashlib
-import json
-import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar
@@ -23,6 +21,7 @@ from .._progress import check_count
 from ..errors import InvalidValueError
 from .jobs import ShardResult, context, provide
 from .shards import DEFAULT_SHARD_SIZE, Shard
+from .worker_robot import load_worker_robot, model_from_text, model_text, robot_spec
 
 if TYPE_CHECKING:
     from ..body import BodyModel
@@ -38,7 +37,7 @@ class ValidationJob:
     Parameters
     ----------
     robot : a known robot name or a URDF path (what ``elcaps.load_robot`` takes).
-    models : (name, the model's JSON text ``json.dumps(BodyModel.to_dict())``) per fit, in order; the
+    models : (name, the model's JSON text, ``worker_robot.model_text(body)``) per fit, in order; the
         first model's pairs are compared for all (as :func:`~elcaps.validation.validate.validate_models`).
     samples, seed : the run's configurations (shard ``i`` draws with ``shard_seed(seed, i)``); the
         runner must be given the same ``samples`` and ``seed``.
@@ -96,18 +95,8 @@ class ValidationJob:
                 "srdf": self.srdf, "free_flyer": self.free_flyer}
 
     def build(self) -> Setup:
-        from ..body import BodyModel
-        from ..robot.model import load_robot
-
-        with warnings.catch_warnings():  # the driver's own load showed the SRDF's warnings already
-            warnings.simplefilter("ignore")
-            robot = load_robot(self.robot, package_dirs=list(self.package_dirs) or None, srdf=self.srdf,
-                               free_flyer=self.free_flyer)
-        if self.nq is not None and robot.nq != self.nq:
-            raise InvalidValueError("robot", self.robot, f"a robot with nq = {self.nq} (it loads with nq = "
-                                    f"{robot.nq}: another free-flyer or mimic setting?)")
-        models = {name: BodyModel.from_dict(json.loads(text), f"<job model {name}>") for name, text in self.models}
-        return self.setup(robot, models)
+        robot = load_worker_robot(self.robot, self.package_dirs, self.free_flyer, srdf=self.srdf, nq=self.nq)
+        return self.setup(robot, {name: model_from_text(text, name) for name, text in self.models})
 
     def setup(self, robot: Robot, models: Mapping[str, BodyModel]) -> Setup:
         """The engine's :class:`~elcaps.validation.engine.Setup` of this run on ``robot`` and ``models``."""
@@ -156,11 +145,9 @@ def validation_job(robot: Robot, models: Mapping[str, BodyModel], samples: int, 
     """The :class:`ValidationJob` of ``models`` on a loaded ``robot``, with the driver's robot and models
     already handed in as its context in this process (:func:`elcaps.scale.jobs.provide`): in-process
     shards use them, workers load the robot again by name or URDF path and read the models' JSON."""
-    from .pair_job import robot_spec
-
     spec, free_flyer = robot_spec(robot)
     job = ValidationJob(
-        spec, tuple((name, json.dumps(body.to_dict(), sort_keys=True)) for name, body in models.items()),
+        spec, tuple((name, model_text(body)) for name, body in models.items()),
         samples=int(samples), seed=int(seed), distance_samples=int(distance_samples),
         mesh_distance_samples=int(mesh_distance_samples), exact=exact, accept_disabled=bool(accept_disabled),
         package_dirs=tuple(str(d) for d in package_dirs or ()),

@@ -35,14 +35,34 @@ from .layout import SEG_D, SEG_LEN2, SEG_P0, SEG_R_INNER, SEG_R_OUTER, KinArrays
 
 
 @nb.njit(cache=True, inline="always")
-def _spheres_apart(seg, a, b, cutoff) -> bool:
-    """Whether the bounding spheres of shapes ``a``, ``b`` (centre: their axis segment's midpoint;
-    radius: half its length plus the outer radius) are at least ``cutoff`` apart: then the shapes are."""
-    dx = seg[SEG_P0, a] + 0.5 * seg[SEG_D, a] - seg[SEG_P0, b] - 0.5 * seg[SEG_D, b]
-    dy = seg[SEG_P0 + 1, a] + 0.5 * seg[SEG_D + 1, a] - seg[SEG_P0 + 1, b] - 0.5 * seg[SEG_D + 1, b]
-    dz = seg[SEG_P0 + 2, a] + 0.5 * seg[SEG_D + 2, a] - seg[SEG_P0 + 2, b] - 0.5 * seg[SEG_D + 2, b]
-    rr = (0.5 * (math.sqrt(seg[SEG_LEN2, a]) + math.sqrt(seg[SEG_LEN2, b])) + seg[SEG_R_OUTER, a]
-          + seg[SEG_R_OUTER, b] + cutoff)
+def ball_buffer(seg):
+    """``(4, S)`` per-shape bounding balls for :func:`pose_balls`: rows 0–2 the centre (set per
+    configuration), row 3 the radius (half the axis length plus the outer radius, grown by a relative
+    1e-12 so that rounding stays on the safe side), set here from the static rows of ``seg``."""
+    ns = seg.shape[1]
+    ball = np.empty((4, ns))
+    for s in range(ns):
+        ball[3, s] = (0.5 * math.sqrt(seg[SEG_LEN2, s]) + seg[SEG_R_OUTER, s]) * (1.0 + 1e-12)
+    return ball
+
+
+@nb.njit(cache=True, inline="always")
+def pose_balls(seg, ns, ball):
+    """Centres ``ball[0:3, s]`` of the first ``ns`` shapes' bounding balls: their axis segment's
+    midpoint in the world (``seg`` posed)."""
+    for s in range(ns):
+        ball[0, s] = seg[SEG_P0, s] + 0.5 * seg[SEG_D, s]
+        ball[1, s] = seg[SEG_P0 + 1, s] + 0.5 * seg[SEG_D + 1, s]
+        ball[2, s] = seg[SEG_P0 + 2, s] + 0.5 * seg[SEG_D + 2, s]
+
+
+@nb.njit(cache=True, inline="always")
+def _balls_apart(ball, a, b, cutoff) -> bool:
+    """Whether the bounding balls of shapes ``a``, ``b`` are at least ``cutoff`` apart: then the shapes are."""
+    dx = ball[0, a] - ball[0, b]
+    dy = ball[1, a] - ball[1, b]
+    dz = ball[2, a] - ball[2, b]
+    rr = ball[3, a] + ball[3, b] + cutoff
     return dx * dx + dy * dy + dz * dz >= rr * rr
 
 
@@ -72,14 +92,34 @@ def _clamp01(t: float) -> float:
     return 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
 
 
+APART, OVERLAP, UNDECIDED = 0, 1, 2  # verdicts of :func:`_cheap_verdict`
+INSIDE_MARGIN = 1e-9  # a point certifies overlap only if its ellipsoidal norm² is below 1 - this
+
+
 @nb.njit(cache=True, inline="always")
-def _plane_apart(seg, a, b, wa, wb) -> bool:
-    """Whether a plane separates shapes ``a``, ``b``: tried normal to the centres' offset, then along
-    the offset of their axis segments' closest points (``seg`` columns; approximate closest points are
-    fine: any normal gives a certified answer)."""
+def _inside(w, x, y, z) -> bool:
+    """Whether the point ``(x, y, z)`` lies inside the packed shape ``w (16,)`` with a relative margin:
+    the shape is its axis segment ``c ± h z`` swept by the ellipsoid of radii ``a, b, c``, so the point
+    is inside iff its ellipsoidal norm from the segment's nearest point along ``z`` is at most 1."""
+    px, py, pz = x - w[P_CENTER], y - w[P_CENTER + 1], z - w[P_CENTER + 2]
+    ux = w[P_ROT] * px + w[P_ROT + 3] * py + w[P_ROT + 6] * pz
+    uy = w[P_ROT + 1] * px + w[P_ROT + 4] * py + w[P_ROT + 7] * pz
+    uz = w[P_ROT + 2] * px + w[P_ROT + 5] * py + w[P_ROT + 8] * pz
+    h = w[P_HALF]
+    dz = uz - h if uz > h else (uz + h if uz < -h else 0.0)
+    return (ux / w[P_A]) ** 2 + (uy / w[P_B]) ** 2 + (dz / w[P_C]) ** 2 < 1.0 - INSIDE_MARGIN
+
+
+@nb.njit(cache=True, inline="always")
+def _cheap_verdict(seg, a, b, wa, wb) -> int:
+    """What cheap tests say of shapes ``a``, ``b`` (``seg`` columns, world params ``wa``, ``wb``):
+    :data:`APART` if a plane separates them (tried normal to the centres' offset, then along the offset
+    of their axis segments' closest points: approximate closest points are fine, any normal gives a
+    certified answer); :data:`OVERLAP` if one of those closest points, which lies on its own shape's
+    axis and so inside that shape, lies inside the other shape too; else :data:`UNDECIDED`."""
     if _apart_along(wa, wb, wb[P_CENTER] - wa[P_CENTER], wb[P_CENTER + 1] - wa[P_CENTER + 1],
                     wb[P_CENTER + 2] - wa[P_CENTER + 2]):
-        return True
+        return APART
     dax, day, daz = seg[SEG_D, a], seg[SEG_D + 1, a], seg[SEG_D + 2, a]
     dbx, dby, dbz = seg[SEG_D, b], seg[SEG_D + 1, b], seg[SEG_D + 2, b]
     rx, ry = seg[SEG_P0, a] - seg[SEG_P0, b], seg[SEG_P0 + 1, a] - seg[SEG_P0 + 1, b]
@@ -92,16 +132,19 @@ def _plane_apart(seg, a, b, wa, wb) -> bool:
     t = _clamp01((ab * br - ar * bb) / den) if den > 1e-300 else 0.0
     u = _clamp01((ab * t + br) / bb) if bb > 0.0 else 0.0
     t = _clamp01((ab * u - ar) / aa) if aa > 0.0 else 0.0
-    nx = seg[SEG_P0, b] + u * dbx - seg[SEG_P0, a] - t * dax
-    ny = seg[SEG_P0 + 1, b] + u * dby - seg[SEG_P0 + 1, a] - t * day
-    nz = seg[SEG_P0 + 2, b] + u * dbz - seg[SEG_P0 + 2, a] - t * daz
-    return _apart_along(wa, wb, nx, ny, nz)
+    pax, pay, paz = seg[SEG_P0, a] + t * dax, seg[SEG_P0 + 1, a] + t * day, seg[SEG_P0 + 2, a] + t * daz
+    pbx, pby, pbz = seg[SEG_P0, b] + u * dbx, seg[SEG_P0 + 1, b] + u * dby, seg[SEG_P0 + 2, b] + u * dbz
+    if _apart_along(wa, wb, pbx - pax, pby - pay, pbz - paz):
+        return APART
+    if _inside(wb, pax, pay, paz) or _inside(wa, pbx, pby, pbz):
+        return OVERLAP
+    return UNDECIDED
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
-def _shape_pair_close(k, a, b, n_round, shape_kind, shape_joint, shape_local, oMi, world, seg, done) -> bool:
+def _shape_pair_close(k, a, b, n_round, shape_kind, shape_joint, shape_local, oMi, world, seg, done, ball) -> bool:
     """Whether shape pair ``k`` (shapes ``a``, ``b``) overlaps (the test of :func:`config_flags`, cutoff 0)."""
-    if _spheres_apart(seg, a, b, 0.0):
+    if _balls_apart(ball, a, b, 0.0):
         return False
     axis = segment_distance(seg, a, b)
     if axis - seg[SEG_R_OUTER, a] - seg[SEG_R_OUTER, b] >= 0.0:
@@ -114,14 +157,44 @@ def _shape_pair_close(k, a, b, n_round, shape_kind, shape_joint, shape_local, oM
     if done[b] == 0.0:
         world_shape(b, oMi, shape_joint, shape_local, world)
         done[b] = 1.0
-    if _plane_apart(seg, a, b, world[a], world[b]):
-        return False
+    verdict = _cheap_verdict(seg, a, b, world[a], world[b])
+    if verdict != UNDECIDED:
+        return verdict == OVERLAP
     return overlap_fast(shape_kind[a], world[a], shape_kind[b], world[b])
 
 
+@nb.njit(cache=True, inline="always")
+def _hull_placements(q, i, hull_kin, shared_kin, oMi, hMi):
+    """The hulls' joint placements ``hMi`` at ``q[i]``: a copy of the shapes' ``oMi`` when both use the same
+    kinematics (``shared_kin``), else computed."""
+    if shared_kin:
+        for j in range(hull_kin.parent.shape[0]):
+            for e in range(12):
+                hMi[j, e] = oMi[j, e]
+    else:
+        joint_placements_one(q, i, hull_kin.parent, hull_kin.code, hull_kin.idx_q, hull_kin.placement,
+                             hull_kin.axis, hMi)
+
+
+def same_kinematics(a: KinArrays, b: KinArrays) -> bool:
+    """Whether two compiled kinematics are the same joints in the same order (then one's placements
+    serve the other)."""
+    return all(x.shape == y.shape and np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+
+
+def _hull_kin(checker) -> tuple[KinArrays, bool]:
+    """The exact tier's kinematics and whether they are the checker's (cached on the checker)."""
+    found = checker.__dict__.get("_hull_kin")
+    if found is None:
+        k = checker.exact_tier._kin
+        hull_kin = KinArrays(k.parent, k.code, k.idx_q, k.placement, k.axis)
+        found = checker.__dict__["_hull_kin"] = (hull_kin, same_kinematics(hull_kin, checker.plan.kin))
+    return found
+
+
 @nb.njit(cache=True, parallel=True, error_model="numpy")
-def hulls_in_collision_batch(q, kin, shapes, sp, n_round, hull_kin, gjoint, V, NB, NO, off, center, radius,
-                             gpairs, poff, cdir, chint, out, chunk=CHUNK):
+def hulls_in_collision_batch(q, kin, shapes, sp, n_round, hull_kin, shared_kin, gjoint, V, NB, NO, off, center,
+                             radius, gpairs, poff, cdir, chint, out, chunk=CHUNK):
     """``out (N,)``: the shapes' filter and the ``"hulls"`` exact tier in one pass, stopping at the first
     colliding pair.
 
@@ -132,7 +205,9 @@ def hulls_in_collision_batch(q, kin, shapes, sp, n_round, hull_kin, gjoint, V, N
     flags(q, 0))`` (the flags are a certified filter; only the work differs).
 
     ``hull_kin``, ``gjoint``, ``V`` … ``poff``: :meth:`ExactTier._kernel_args` (hull kinematics and
-    packed hulls, pair ``p`` owning geometry pairs ``gpairs[poff[p]:poff[p + 1]]``); ``cdir``,
+    packed hulls, pair ``p`` owning geometry pairs ``gpairs[poff[p]:poff[p + 1]]``); ``shared_kin``:
+    the hull kinematics are the shapes' ``kin`` (:func:`same_kinematics`), so the shapes' joint placements
+    are copied instead of computed again; ``cdir``,
     ``chint``: :meth:`ExactTier._warm_args` (the hull tests' warm start, per thread).
     """
     n = q.shape[0]
@@ -144,10 +219,12 @@ def hulls_in_collision_batch(q, kin, shapes, sp, n_round, hull_kin, gjoint, V, N
         scratch = _scratch(kin, shapes, n_round, n_round)
         oMi, world, seg, done = scratch.oMi, scratch.world, scratch.seg, scratch.done
         hMi = placement_buffer(nj)
+        ball = ball_buffer(seg)
         t = nb.get_thread_id()
         decided = np.zeros(npairs, dtype=np.bool_)
         for i in range(c * chunk, min(n, (c + 1) * chunk)):
             _pose(q, i, kin, shapes, oMi, world, seg, True)
+            pose_balls(seg, shape_joint.shape[0], ball)
             for s in range(shape_joint.shape[0]):
                 done[s] = 0.0
             for p in range(npairs):
@@ -161,12 +238,11 @@ def hulls_in_collision_batch(q, kin, shapes, sp, n_round, hull_kin, gjoint, V, N
                 a = sp_a[k]
                 b = sp_b[k]
                 if not _shape_pair_close(k, a, b, n_round, shape_kind, shape_joint, shape_local, oMi, world, seg,
-                                         done):
+                                         done, ball):
                     continue
                 decided[p] = True
                 if not posed:
-                    joint_placements_one(q, i, hull_kin.parent, hull_kin.code, hull_kin.idx_q, hull_kin.placement,
-                                         hull_kin.axis, hMi)
+                    _hull_placements(q, i, hull_kin, shared_kin, oMi, hMi)
                     posed = True
                 for g in range(poff[p], poff[p + 1]):
                     ga = gpairs[g, 0]
@@ -181,7 +257,7 @@ def hulls_in_collision_batch(q, kin, shapes, sp, n_round, hull_kin, gjoint, V, N
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
-def hulls_near_batch(q, kin, shapes, sp, n_round, hull_kin, gjoint, V, NB, NO, off, center, radius,
+def hulls_near_batch(q, kin, shapes, sp, n_round, hull_kin, shared_kin, gjoint, V, NB, NO, off, center, radius,
                      gpairs, poff, cdir, chint, margin, out, chunk=CHUNK):
     """``out (N, GP)`` bool (caller zeroes it): the geometry pairs, of the link pairs whose shapes
     overlap, whose hulls intersect or are closer than ``margin`` — the shapes' filter and the
@@ -196,10 +272,12 @@ def hulls_near_batch(q, kin, shapes, sp, n_round, hull_kin, gjoint, V, NB, NO, o
         scratch = _scratch(kin, shapes, n_round, n_round)
         oMi, world, seg, done = scratch.oMi, scratch.world, scratch.seg, scratch.done
         hMi = placement_buffer(nj)
+        ball = ball_buffer(seg)
         t = nb.get_thread_id()
         decided = np.zeros(npairs, dtype=np.bool_)
         for i in range(c * chunk, min(n, (c + 1) * chunk)):
             _pose(q, i, kin, shapes, oMi, world, seg, True)
+            pose_balls(seg, shape_joint.shape[0], ball)
             for s in range(shape_joint.shape[0]):
                 done[s] = 0.0
             for p in range(npairs):
@@ -210,12 +288,11 @@ def hulls_near_batch(q, kin, shapes, sp, n_round, hull_kin, gjoint, V, NB, NO, o
                 if decided[p]:
                     continue
                 if not _shape_pair_close(k, sp_a[k], sp_b[k], n_round, shape_kind, shape_joint, shape_local, oMi,
-                                         world, seg, done):
+                                         world, seg, done, ball):
                     continue
                 decided[p] = True
                 if not posed:
-                    joint_placements_one(q, i, hull_kin.parent, hull_kin.code, hull_kin.idx_q, hull_kin.placement,
-                                         hull_kin.axis, hMi)
+                    _hull_placements(q, i, hull_kin, shared_kin, oMi, hMi)
                     posed = True
                 for g in range(poff[p], poff[p + 1]):
                     a = gpairs[g, 0]
@@ -234,12 +311,11 @@ def in_collision_meshes(checker, Q: np.ndarray) -> np.ndarray:
     from .exact.tier import MESH_MARGIN
 
     tier = checker.exact_tier
-    k = tier._kin
     near = np.zeros((Q.shape[0], len(tier.geometry_pairs)), dtype=np.bool_)
     chunk = max(1, min(CHUNK, Q.shape[0] // (4 * nb.get_num_threads())))
     with nb.parallel_chunksize(1):
         cast(Any, hulls_near_batch)(Q, checker.plan.kin, checker.plan.shapes, hulls_order(checker),
-                                    checker.plan.n_round, KinArrays(k.parent, k.code, k.idx_q, k.placement, k.axis),
+                                    checker.plan.n_round, *_hull_kin(checker),
                                     *tier._kernel_args()[5:], *tier._warm_args(), MESH_MARGIN, near, chunk)
     out = np.zeros(Q.shape[0], dtype=np.bool_)
     model, data, gm, gd = checker.robot.model, tier._data, tier._geom_model, tier._geom_data
@@ -299,25 +375,26 @@ def in_collision_hulls(checker, Q: np.ndarray) -> np.ndarray:
     (:func:`hulls_in_collision_batch`, pairs in :func:`hulls_order`). ``Q (N, nq)`` float64
     C-contiguous, already validated."""
     tier = checker.exact_tier
-    k = tier._kin
     sp = hulls_order(checker)
     out = np.empty(Q.shape[0], dtype=np.bool_)
     chunk = max(1, min(CHUNK, Q.shape[0] // (4 * nb.get_num_threads())))
     with nb.parallel_chunksize(1):
         cast(Any, hulls_in_collision_batch)(Q, checker.plan.kin, checker.plan.shapes, sp, checker.plan.n_round,
-                                            KinArrays(k.parent, k.code, k.idx_q, k.placement, k.axis),
-                                            *tier._kernel_args()[5:], *tier._warm_args(), out, chunk)
+                                            *_hull_kin(checker), *tier._kernel_args()[5:], *tier._warm_args(), out,
+                                            chunk)
     return out
 
 
 @nb.njit(cache=True, error_model="numpy")
-def config_flags(q, i, kin, shapes, sp, n_round, cutoff, scratch, out):
-    """``out[i] (P,)`` bool: link pairs with a shape pair closer than ``cutoff`` at ``q[i]``."""
+def config_flags(q, i, kin, shapes, sp, n_round, cutoff, scratch, ball, out):
+    """``out[i] (P,)`` bool: link pairs with a shape pair closer than ``cutoff`` at ``q[i]`` (``ball``:
+    :func:`ball_buffer` of ``scratch.seg``)."""
     oMi, world, seg, done = scratch.oMi, scratch.world, scratch.seg, scratch.done
     shape_joint, shape_kind, shape_local = shapes.joint, shapes.kind, shapes.local
     sp_a, sp_b, sp_pair = sp.a, sp.b, sp.pair
     rdist = scratch.buffer
     _pose(q, i, kin, shapes, oMi, world, seg, True)
+    pose_balls(seg, shape_joint.shape[0], ball)
     for s in range(shape_joint.shape[0]):
         done[s] = 0.0
     for p in range(out.shape[1]):
@@ -332,7 +409,7 @@ def config_flags(q, i, kin, shapes, sp, n_round, cutoff, scratch, out):
             continue
         a = sp_a[k]
         b = sp_b[k]
-        if _spheres_apart(seg, a, b, cutoff):
+        if _balls_apart(ball, a, b, cutoff):
             continue
         axis = segment_distance(seg, a, b)
         if axis - seg[SEG_R_OUTER, a] - seg[SEG_R_OUTER, b] >= cutoff:
@@ -347,8 +424,9 @@ def config_flags(q, i, kin, shapes, sp, n_round, cutoff, scratch, out):
             world_shape(b, oMi, shape_joint, shape_local, world)
             done[b] = 1.0
         if cutoff == 0.0:
-            out[i, p] = (not _plane_apart(seg, a, b, world[a], world[b])
-                         and overlap_fast(shape_kind[a], world[a], shape_kind[b], world[b]))
+            verdict = _cheap_verdict(seg, a, b, world[a], world[b])
+            out[i, p] = (verdict == OVERLAP if verdict != UNDECIDED
+                         else overlap_fast(shape_kind[a], world[a], shape_kind[b], world[b]))
         else:
             out[i, p] = general_value_bounded(shape_kind[a], world[a], shape_kind[b], world[b], cutoff) < cutoff
 
@@ -359,16 +437,18 @@ def flags_batch(q, kin, shapes, sp, n_round, cutoff, out, chunk=CHUNK):
     n = q.shape[0]
     for c in nb.prange((n + chunk - 1) // chunk):
         scratch = _scratch(kin, shapes, n_round, n_round)
+        ball = ball_buffer(scratch.seg)
         for k in range(c * chunk, min(n, (c + 1) * chunk)):
-            config_flags(q, k, kin, shapes, sp, n_round, cutoff, scratch, out)
+            config_flags(q, k, kin, shapes, sp, n_round, cutoff, scratch, ball, out)
 
 
 @nb.njit(cache=True)
 def flags_serial(q, kin, shapes, sp, n_round, cutoff, out):
     """Same as :func:`flags_batch` on the calling thread."""
     scratch = _scratch(kin, shapes, n_round, n_round)
+    ball = ball_buffer(scratch.seg)
     for k in range(q.shape[0]):
-        config_flags(q, k, kin, shapes, sp, n_round, cutoff, scratch, out)
+        config_flags(q, k, kin, shapes, sp, n_round, cutoff, scratch, ball, out)
 
 
 __all__ = ["config_flags", "flags_batch", "flags_serial", "hulls_in_collision_batch", "hulls_near_batch",

@@ -1,0 +1,58 @@
+"""The exact tier's cheap pre-tests (``elcaps.check.overlap``): a separating plane or a point inside both
+shapes decides a shape pair before GJK. Checked on seeded random pairs of every kind near contact
+against the narrow phase's certified signed distance (itself checked against coal and sampling in
+test_narrowphase_*): ``APART`` only where the distance is positive, ``OVERLAP`` only where it is negative."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from helpers import KINDS, random_shape
+
+from elcaps.check.layout import SEG_D, SEG_INV_LEN2, SEG_LEN2, SEG_P0, SEG_R_INNER, SEG_R_OUTER, SEG_SIZE
+from elcaps.check.overlap import APART, OVERLAP, UNDECIDED, _cheap_verdict, ball_buffer, pose_balls
+from elcaps.geometry.narrowphase.api import distance
+from elcaps.geometry.narrowphase.segment import axis_segment
+
+
+def _columns(*packed: np.ndarray) -> np.ndarray:
+    """The world segment columns ``(SEG_SIZE, S)`` of packed shapes, as the checker's kernels pose them."""
+    seg = np.zeros((SEG_SIZE, len(packed)))
+    for s, p in enumerate(packed):
+        seg[SEG_P0:SEG_D + 3, s] = axis_segment.py_func(p)
+        seg[SEG_R_OUTER, s], seg[SEG_R_INNER, s] = p[12:15].max(), p[12:15].min()
+        seg[SEG_LEN2, s] = seg[SEG_D:SEG_D + 3, s] @ seg[SEG_D:SEG_D + 3, s]
+        seg[SEG_INV_LEN2, s] = 1.0 / seg[SEG_LEN2, s] if seg[SEG_LEN2, s] > 0 else 0.0
+    return seg
+
+
+@pytest.mark.parametrize("kind_b", KINDS)
+@pytest.mark.parametrize("kind_a", KINDS)
+def test_cheap_verdicts_agree_with_the_signed_distance(kind_a, kind_b):
+    rng = np.random.default_rng([17, KINDS.index(kind_a), KINDS.index(kind_b)])
+    counts = {APART: 0, OVERLAP: 0, UNDECIDED: 0}
+    for _ in range(300):
+        a = random_shape(kind_a, rng, 0.1)
+        b = random_shape(kind_b, rng, 0.1, center=a.packed()[1][:3] + rng.normal(size=3) * 0.12)
+        pa, pb = a.packed()[1], b.packed()[1]
+        verdict = _cheap_verdict(_columns(pa, pb), 0, 1, pa, pb)
+        counts[verdict] += 1
+        d = distance(a, b).distance
+        if verdict == APART:
+            assert d > 0.0, (a, b, d)
+        elif verdict == OVERLAP:
+            assert d < 0.0, (a, b, d)
+    assert counts[APART] and counts[OVERLAP]  # both certificates are exercised
+
+
+def test_bounding_balls_contain_the_shapes():
+    rng = np.random.default_rng(5)
+    for kind in KINDS:
+        shapes = [random_shape(kind, rng, 0.1) for _ in range(20)]
+        seg = _columns(*(s.packed()[1] for s in shapes))
+        ball = ball_buffer(seg)
+        pose_balls(seg, len(shapes), ball)
+        for s, shape in enumerate(shapes):
+            for d in rng.normal(size=(200, 3)):
+                far = shape.support(d / np.linalg.norm(d))  # the shape's farthest point along d
+                assert np.linalg.norm(far - ball[:3, s]) <= ball[3, s] + 1e-12

@@ -285,14 +285,18 @@ class Checker:
         return found
 
     def _bind_single(self, q: np.ndarray, blob: np.ndarray, out: np.ndarray | None = None) -> int:
-        """The single-call kernels before their first use: binds the checker's own Query's kernels and
-        blob to ``_collide``, ``_distances_into`` and ``_blob``, then runs the call. With an exact
+        """A single-call kernel before its first use: binds the checker's own Query's kernel for this
+        call (``_collide`` or ``_distances_into``) and its blob (``_blob``), then runs the call. With an exact
         tier they stay unbound (``TypeError``: the general path)."""
         if self.exact_tier is not None:
             raise TypeError("single calls with an exact tier take the general path")
         query = self._query()
-        self._collide, self._distances_into, self._blob = query.collide, query.distances_into, query.blob
-        return self._collide(q, self._blob) if out is None else self._distances_into(q, self._blob, out)
+        self._blob = query.blob
+        if out is None:  # bind only the kernel asked for: the other one compiles on its own first use
+            self._collide = packed.single_kernel(self.method == "paper", "in_collision")
+            return self._collide(q, self._blob)
+        self._distances_into = packed.single_kernel(self.method == "paper", "distances")
+        return self._distances_into(q, self._blob, out)
 
     def min_distance(self, q: np.ndarray) -> float | np.ndarray:
         """Smallest signed distance over the active pairs: float, or (N,) for q (N, nq).

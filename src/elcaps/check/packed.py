@@ -360,19 +360,28 @@ _SIG_COLLIDE = nb.int64(nb.float64[::1], nb.float64[::1])
 _SIG_DISTANCES = nb.int64(nb.float64[::1], nb.float64[::1], nb.float64[::1])
 
 
+def single_kernel(paper: bool, which: str) -> Any:
+    """The single-call kernel ``which`` (``"in_collision"`` or ``"distances"``), compiled (or loaded from
+    the cache) for its one signature, float64 C-contiguous arrays, and then closed to other types: a
+    call with anything else (a list, another dtype or layout, a 2-D array) raises ``TypeError`` at
+    dispatch, before any work, which the callers turn into the full validation. That keeps every type
+    check out of the Python side of the hot path. Each kernel is compiled on its first request only,
+    so a process that only asks for distances never compiles the overlap tree, and the reverse."""
+    kernel: Any
+    if which == "in_collision":
+        kernel, sig = (single_in_collision_paper if paper else single_in_collision), _SIG_COLLIDE
+    else:
+        kernel, sig = single_distances, _SIG_DISTANCES
+    if kernel not in _CLOSED:
+        kernel.compile(sig)
+        kernel.disable_compile()
+        _CLOSED.add(kernel)
+    return kernel
+
+
 def single_kernels(paper: bool) -> tuple[Any, Any]:
-    """``(in_collision, distances)`` single-call kernels, compiled (or loaded from the cache) for
-    their one signature, float64 C-contiguous arrays, and then closed to other types: a call with
-    anything else (a list, another dtype or layout, a 2-D array) raises ``TypeError`` at dispatch,
-    before any work, which the callers turn into the full validation. That keeps every type check
-    out of the Python side of the hot path."""
-    kernels: tuple[Any, Any] = (single_in_collision_paper if paper else single_in_collision, single_distances)
-    for kernel, sig in zip(kernels, (_SIG_COLLIDE, _SIG_DISTANCES), strict=True):
-        if kernel not in _CLOSED:
-            kernel.compile(sig)
-            kernel.disable_compile()
-            _CLOSED.add(kernel)
-    return kernels
+    """``(in_collision, distances)``: both :func:`single_kernel` s."""
+    return single_kernel(paper, "in_collision"), single_kernel(paper, "distances")
 
 
 _CLOSED: set = set()  # the single-call kernels compiled for their one signature and closed
@@ -380,4 +389,4 @@ _CLOSED: set = set()  # the single-call kernels compiled for their one signature
 
 __all__ = ["FREE", "HIT", "OK", "check_rows", "init_work", "pack", "packed_distances", "packed_in_collision",
            "packed_in_collision_paper", "single_distances", "single_in_collision", "single_in_collision_paper",
-           "single_kernels", "work_size"]
+           "single_kernel", "single_kernels", "work_size"]

@@ -24,6 +24,7 @@ the GIL during the call, so concurrent calls are serialised, not corrupted).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -52,11 +53,21 @@ class Query:
         """The packed plan and scratch (float64, :mod:`elcaps.check.packed`)."""
         self._dist = np.empty(checker.n_pairs)
         self._nq = checker.robot.nq
-        paper = checker.method == "paper"
-        self.collide, self.distances_into = packed.single_kernels(paper)
-        """The compiled single-call kernels: ``collide(q, blob)`` -> 0 free, 1 hit, > 1 ``q`` needs the
-        full validation; ``distances_into(q, blob, out (P,))`` -> 0, or > 0 likewise."""
+        self._paper = paper = checker.method == "paper"
         self._many = packed.packed_in_collision_paper if paper else packed.packed_in_collision
+        self.collide: Callable[[np.ndarray, np.ndarray], int] = self._first_collide
+        """The compiled single-call kernel ``collide(q, blob)`` -> 0 free, 1 hit, > 1 ``q`` needs the
+        full validation (compiled on its first call: :func:`elcaps.check.packed.single_kernel`)."""
+        self.distances_into: Callable[[np.ndarray, np.ndarray, np.ndarray], int] = self._first_distances
+        """The compiled single-call kernel ``distances_into(q, blob, out (P,))`` -> 0, or > 0 likewise."""
+
+    def _first_collide(self, q: np.ndarray, blob: np.ndarray) -> int:
+        self.collide = packed.single_kernel(self._paper, "in_collision")
+        return self.collide(q, blob)
+
+    def _first_distances(self, q: np.ndarray, blob: np.ndarray, out: np.ndarray) -> int:
+        self.distances_into = packed.single_kernel(self._paper, "distances")
+        return self.distances_into(q, blob, out)
 
     def distances(self, q: np.ndarray) -> np.ndarray:
         """Signed distances ``(P,)`` of one configuration ``q (nq,)``: the query's buffer, overwritten

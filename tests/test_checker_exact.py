@@ -236,3 +236,16 @@ def test_coal_hull_verdicts_prune_nothing_that_collides(checkers):
     want, _, _ = coal_hull_reference(ch.exact_tier, Q)
     assert want.any()
     np.testing.assert_array_equal(coal_hull_verdicts(ch.exact_tier, Q), want)
+
+
+@pytest.mark.parametrize("exact", ["hulls", "meshes"])
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_single_calls_equal_the_parallel_batch(checkers, name, exact):
+    """With an exact tier, one configuration at a time and small batches run on the calling thread
+    (``overlap.hulls_serial``), large batches in parallel: the same verdicts, configuration by configuration."""
+    ch = checkers(name, exact)
+    Q = ch.robot.random_configurations(3 * 64 + 5, seed=38)  # above SERIAL_MAX: the parallel passes
+    batch = ch.in_collision(Q)
+    assert batch.any() and len(Q) > 64
+    np.testing.assert_array_equal([ch.in_collision(q) for q in Q[:40]], batch[:40])
+    np.testing.assert_array_equal(ch.in_collision(Q[40:80]), batch[40:80])  # a small batch: serial

@@ -25,6 +25,11 @@ _NDARRAY, _EMPTY = np.ndarray, np.empty
 _HIT, _BAD = packed.HIT, packed.BAD_SHAPE
 
 
+def _general_path(*_args: object) -> int:
+    """The single-call slot of a checker with an exact tier: "take the general path"."""
+    return _BAD
+
+
 class Checker:
     """Self-collision checker of a robot with a fitted body model.
 
@@ -90,6 +95,8 @@ class Checker:
         self._blob = _EMPTY(0)
         self._n_pairs = len(self.pairs)
         self.exact_tier: ExactTier | None = ExactTier(robot, self.pairs, mode=exact) if exact else None
+        if self.exact_tier is not None:  # single calls take the general path, without raising on the way
+            self._collide = self._distances_into = _general_path
 
     # -- properties ------------------------------------------------------------------------------
     @property
@@ -287,9 +294,7 @@ class Checker:
     def _bind_single(self, q: np.ndarray, blob: np.ndarray, out: np.ndarray | None = None) -> int:
         """A single-call kernel before its first use: binds the checker's own Query's kernel for this
         call (``_collide`` or ``_distances_into``) and its blob (``_blob``), then runs the call. With an exact
-        tier they stay unbound (``TypeError``: the general path)."""
-        if self.exact_tier is not None:
-            raise TypeError("single calls with an exact tier take the general path")
+        tier they are :func:`_general_path` instead."""
         query = self._query()
         self._blob = query.blob
         if out is None:  # bind only the kernel asked for: the other one compiles on its own first use

@@ -21,7 +21,7 @@ the meshes and on their convex hulls: the flags are a certified filter for the e
 from __future__ import annotations
 
 import math
-from typing import Any, cast
+from typing import Any, NamedTuple, cast
 
 import numba as nb
 import numpy as np
@@ -31,7 +31,7 @@ from ..geometry.shapes import P_A, P_B, P_C, P_CENTER, P_HALF, P_ROT
 from ..robot.kinematics import joint_placements_one
 from .exact.kernels import hull_pair_near, placement_buffer
 from .kernels import CHUNK, _pose, _scratch, round_block, segment_distance, world_shape
-from .layout import SEG_D, SEG_LEN2, SEG_P0, SEG_R_INNER, SEG_R_OUTER, KinArrays, ShapePairs
+from .layout import SEG_D, SEG_LEN2, SEG_P0, SEG_R_INNER, SEG_R_OUTER, KinArrays, Scratch, ShapePairs, Shapes
 
 
 @nb.njit(cache=True, inline="always")
@@ -182,78 +182,136 @@ def same_kinematics(a: KinArrays, b: KinArrays) -> bool:
     return all(x.shape == y.shape and np.array_equal(x, y) for x, y in zip(a, b, strict=True))
 
 
-def _hull_kin(checker) -> tuple[KinArrays, bool]:
-    """The exact tier's kinematics and whether they are the checker's (cached on the checker)."""
-    found = checker.__dict__.get("_hull_kin")
+def _fused_args(checker) -> tuple:
+    """The fused passes' arguments after ``q``, up to ``chint`` (cached on the checker): the shapes'
+    plan in the fused order (:func:`hulls_order`), the exact tier's kinematics, whether they are the
+    shapes' (:func:`same_kinematics`), its packed hulls and its warm start."""
+    found = checker.__dict__.get("_fused_args")
     if found is None:
-        k = checker.exact_tier._kin
+        tier = checker.exact_tier
+        k = tier._kin
         hull_kin = KinArrays(k.parent, k.code, k.idx_q, k.placement, k.axis)
-        found = checker.__dict__["_hull_kin"] = (hull_kin, same_kinematics(hull_kin, checker.plan.kin))
+        found = checker.__dict__["_fused_args"] = (
+            checker.plan.kin, checker.plan.shapes, hulls_order(checker), checker.plan.n_round, hull_kin,
+            same_kinematics(hull_kin, checker.plan.kin), *tier._kernel_args()[5:], *tier._warm_args())
+    return found
+
+
+def _serial_args(checker) -> tuple:
+    """:func:`_fused_args` with its named tuples flattened, for :func:`hulls_serial` (cached)."""
+    found = checker.__dict__.get("_serial_args")
+    if found is None:
+        kin, shapes, sp, n_round, hull_kin, *rest = _fused_args(checker)
+        found = checker.__dict__["_serial_args"] = (*kin, *shapes, *sp, n_round, *hull_kin, *rest)
+    return found
+
+
+SERIAL_MAX = CHUNK  # batches up to this size run on the calling thread (no thread launch)
+_NO_NEAR = np.zeros((SERIAL_MAX, 0), dtype=np.bool_)  # hulls_serial's ``near`` for the first-hit pass
+
+
+class HullWork(NamedTuple):
+    """Per-thread work arrays of the fused passes (:func:`hull_work`)."""
+
+    scratch: Scratch  # the shapes' (kernels._scratch)
+    hMi: np.ndarray  # (J + 1, 12) the hulls' joint placements (row J: the identity)
+    ball: np.ndarray  # (4, S) the shapes' bounding balls
+    decided: np.ndarray  # (P,) bool: link pairs whose shapes already overlapped in this configuration
+
+
+@nb.njit(cache=True)
+def hull_work(kin, shapes, n_round, hull_kin, npairs):
+    """A :class:`HullWork` for one thread."""
+    scratch = _scratch(kin, shapes, n_round, n_round)
+    return HullWork(scratch, placement_buffer(hull_kin.parent.shape[0]), ball_buffer(scratch.seg),
+                    np.zeros(npairs, dtype=np.bool_))
+
+
+@nb.njit(cache=True, error_model="numpy")
+def config_hulls(q, i, kin, shapes, sp, n_round, hull_kin, shared_kin, gjoint, V, NB, NO, off, center, radius,
+                 gpairs, poff, cdir, chint, margin, work, near):
+    """The fused pass on configuration ``q[i]``: the shapes' poses, then the shape pairs in the order of
+    ``sp``; the first time a link pair's shapes overlap, its geometry pairs' hulls are tested (the hull
+    kinematics computed once, on that first need). With ``near`` of length 0 (``"hulls"``): returns
+    whether the configuration collides, stopping at the first link pair whose hulls intersect
+    (``margin`` 0). Else (``"meshes"``): fills ``near (GP,)`` with the geometry pairs whose hulls are
+    closer than ``margin`` (the caller zeroes it) and returns whether there is one.
+
+    ``hull_kin``, ``gjoint``, ``V`` … ``poff``: :meth:`ExactTier._kernel_args` (hull kinematics and
+    packed hulls, pair ``p`` owning geometry pairs ``gpairs[poff[p]:poff[p + 1]]``); ``shared_kin``:
+    the hull kinematics are the shapes' ``kin`` (:func:`same_kinematics`), so the shapes' joint
+    placements are copied instead of computed again; ``cdir (GP, 3)``, ``chint (GP, 2)``: this
+    thread's rows of :meth:`ExactTier._warm_args` (the hull tests' warm start); ``work``: :func:`hull_work`.
+    """
+    shape_joint, shape_kind, shape_local = shapes.joint, shapes.kind, shapes.local
+    sp_a, sp_b, sp_pair = sp.a, sp.b, sp.pair
+    scratch, hMi, ball, decided = work.scratch, work.hMi, work.ball, work.decided
+    oMi, world, seg, done = scratch.oMi, scratch.world, scratch.seg, scratch.done
+    first_hit = near.shape[0] == 0
+    _pose(q, i, kin, shapes, oMi, world, seg, True)
+    pose_balls(seg, shape_joint.shape[0], ball)
+    for s in range(shape_joint.shape[0]):
+        done[s] = 0.0
+    for p in range(decided.shape[0]):
+        decided[p] = False
+    posed = False
+    found = False
+    for k in range(sp_a.shape[0]):
+        p = sp_pair[k]
+        if decided[p]:
+            continue
+        if not _shape_pair_close(k, sp_a[k], sp_b[k], n_round, shape_kind, shape_joint, shape_local, oMi, world, seg,
+                                 done, ball):
+            continue
+        decided[p] = True
+        if not posed:
+            _hull_placements(q, i, hull_kin, shared_kin, oMi, hMi)
+            posed = True
+        for g in range(poff[p], poff[p + 1]):
+            ga = gpairs[g, 0]
+            gb = gpairs[g, 1]
+            if hull_pair_near(V, NB, NO, off, center, radius, ga, gb, hMi[gjoint[ga]], hMi[gjoint[gb]], margin,
+                              cdir[g], chint[g]):
+                found = True
+                if first_hit:
+                    return True
+                near[g] = True
     return found
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
 def hulls_in_collision_batch(q, kin, shapes, sp, n_round, hull_kin, shared_kin, gjoint, V, NB, NO, off, center,
                              radius, gpairs, poff, cdir, chint, out, chunk=CHUNK):
-    """``out (N,)``: the shapes' filter and the ``"hulls"`` exact tier in one pass, stopping at the first
-    colliding pair.
-
-    Per configuration: the shapes' poses, then the shape pairs in the order of ``sp`` (the checker's
-    in_collision order); the first time a link pair's shapes overlap, its geometry pairs' hulls are
-    tested (the hull kinematics ``hull_kin`` computed once, on that first need); the configuration
-    collides at the first link pair whose hulls intersect. Equal to ``ExactTier.in_collision(q,
-    flags(q, 0))`` (the flags are a certified filter; only the work differs).
-
-    ``hull_kin``, ``gjoint``, ``V`` … ``poff``: :meth:`ExactTier._kernel_args` (hull kinematics and
-    packed hulls, pair ``p`` owning geometry pairs ``gpairs[poff[p]:poff[p + 1]]``); ``shared_kin``:
-    the hull kinematics are the shapes' ``kin`` (:func:`same_kinematics`), so the shapes' joint placements
-    are copied instead of computed again; ``cdir``,
-    ``chint``: :meth:`ExactTier._warm_args` (the hull tests' warm start, per thread).
-    """
+    """``out (N,)``: the shapes' filter and the ``"hulls"`` exact tier in one pass (:func:`config_hulls`),
+    parallel over chunks of configurations. Equal to ``ExactTier.in_collision(q, flags(q, 0))`` (the
+    flags are a certified filter; only the work differs). ``cdir``, ``chint``: per thread."""
     n = q.shape[0]
-    shape_joint, shape_kind, shape_local = shapes.joint, shapes.kind, shapes.local
-    sp_a, sp_b, sp_pair = sp.a, sp.b, sp.pair
-    nj = hull_kin.parent.shape[0]
-    npairs = poff.shape[0] - 1
+    none = np.zeros(0, dtype=np.bool_)
     for c in nb.prange((n + chunk - 1) // chunk):
-        scratch = _scratch(kin, shapes, n_round, n_round)
-        oMi, world, seg, done = scratch.oMi, scratch.world, scratch.seg, scratch.done
-        hMi = placement_buffer(nj)
-        ball = ball_buffer(seg)
+        work = hull_work(kin, shapes, n_round, hull_kin, poff.shape[0] - 1)
         t = nb.get_thread_id()
-        decided = np.zeros(npairs, dtype=np.bool_)
         for i in range(c * chunk, min(n, (c + 1) * chunk)):
-            _pose(q, i, kin, shapes, oMi, world, seg, True)
-            pose_balls(seg, shape_joint.shape[0], ball)
-            for s in range(shape_joint.shape[0]):
-                done[s] = 0.0
-            for p in range(npairs):
-                decided[p] = False
-            posed = False
-            hit = False
-            for k in range(sp_a.shape[0]):
-                p = sp_pair[k]
-                if decided[p]:
-                    continue
-                a = sp_a[k]
-                b = sp_b[k]
-                if not _shape_pair_close(k, a, b, n_round, shape_kind, shape_joint, shape_local, oMi, world, seg,
-                                         done, ball):
-                    continue
-                decided[p] = True
-                if not posed:
-                    _hull_placements(q, i, hull_kin, shared_kin, oMi, hMi)
-                    posed = True
-                for g in range(poff[p], poff[p + 1]):
-                    ga = gpairs[g, 0]
-                    gb = gpairs[g, 1]
-                    if hull_pair_near(V, NB, NO, off, center, radius, ga, gb, hMi[gjoint[ga]], hMi[gjoint[gb]], 0.0,
-                                      cdir[t, g], chint[t, g]):
-                        hit = True
-                        break
-                if hit:
-                    break
-            out[i] = hit
+            out[i] = config_hulls(q, i, kin, shapes, sp, n_round, hull_kin, shared_kin, gjoint, V, NB, NO, off,
+                                  center, radius, gpairs, poff, cdir[t], chint[t], 0.0, work, none)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def hulls_serial(q, k_parent, k_code, k_idx_q, k_placement, k_axis, s_joint, s_kind, s_local, s_segment, s_need_world,
+                 sp_a, sp_b, sp_pair, sp_static, n_round, h_parent, h_code, h_idx_q, h_placement, h_axis, shared_kin,
+                 gjoint, V, NB, NO, off, center, radius, gpairs, poff, cdir, chint, margin, out, near):
+    """:func:`hulls_in_collision_batch` (``near`` (N, 0)) or :func:`hulls_near_batch` (``near (N, GP)``,
+    zeroed by the caller) on the calling thread, for single calls and small batches: no thread launch
+    (about 20 µs per call), and the plan's named tuples passed as their arrays (:func:`_serial_args`:
+    numba's dispatch types a named tuple of arrays about ten times slower than its arrays). ``out (N,)``."""
+    kin = KinArrays(k_parent, k_code, k_idx_q, k_placement, k_axis)
+    shapes = Shapes(s_joint, s_kind, s_local, s_segment, s_need_world)
+    sp = ShapePairs(sp_a, sp_b, sp_pair, sp_static)
+    hull_kin = KinArrays(h_parent, h_code, h_idx_q, h_placement, h_axis)
+    work = hull_work(kin, shapes, n_round, hull_kin, poff.shape[0] - 1)
+    t = nb.get_thread_id()
+    for i in range(q.shape[0]):
+        out[i] = config_hulls(q, i, kin, shapes, sp, n_round, hull_kin, shared_kin, gjoint, V, NB, NO, off, center,
+                              radius, gpairs, poff, cdir[t], chint[t], margin, work, near[i])
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
@@ -261,44 +319,15 @@ def hulls_near_batch(q, kin, shapes, sp, n_round, hull_kin, shared_kin, gjoint, 
                      gpairs, poff, cdir, chint, margin, out, chunk=CHUNK):
     """``out (N, GP)`` bool (caller zeroes it): the geometry pairs, of the link pairs whose shapes
     overlap, whose hulls intersect or are closer than ``margin`` — the shapes' filter and the
-    ``"meshes"`` tier's hull filter (``geometry_hits_batch``) in one compiled pass. Arguments as
-    :func:`hulls_in_collision_batch`."""
+    ``"meshes"`` tier's hull filter (``geometry_hits_batch``) in one compiled pass (:func:`config_hulls`).
+    Arguments as :func:`hulls_in_collision_batch`."""
     n = q.shape[0]
-    shape_joint, shape_kind, shape_local = shapes.joint, shapes.kind, shapes.local
-    sp_a, sp_b, sp_pair = sp.a, sp.b, sp.pair
-    nj = hull_kin.parent.shape[0]
-    npairs = poff.shape[0] - 1
     for c in nb.prange((n + chunk - 1) // chunk):
-        scratch = _scratch(kin, shapes, n_round, n_round)
-        oMi, world, seg, done = scratch.oMi, scratch.world, scratch.seg, scratch.done
-        hMi = placement_buffer(nj)
-        ball = ball_buffer(seg)
+        work = hull_work(kin, shapes, n_round, hull_kin, poff.shape[0] - 1)
         t = nb.get_thread_id()
-        decided = np.zeros(npairs, dtype=np.bool_)
         for i in range(c * chunk, min(n, (c + 1) * chunk)):
-            _pose(q, i, kin, shapes, oMi, world, seg, True)
-            pose_balls(seg, shape_joint.shape[0], ball)
-            for s in range(shape_joint.shape[0]):
-                done[s] = 0.0
-            for p in range(npairs):
-                decided[p] = False
-            posed = False
-            for k in range(sp_a.shape[0]):
-                p = sp_pair[k]
-                if decided[p]:
-                    continue
-                if not _shape_pair_close(k, sp_a[k], sp_b[k], n_round, shape_kind, shape_joint, shape_local, oMi,
-                                         world, seg, done, ball):
-                    continue
-                decided[p] = True
-                if not posed:
-                    _hull_placements(q, i, hull_kin, shared_kin, oMi, hMi)
-                    posed = True
-                for g in range(poff[p], poff[p + 1]):
-                    a = gpairs[g, 0]
-                    b = gpairs[g, 1]
-                    out[i, g] = hull_pair_near(V, NB, NO, off, center, radius, a, b, hMi[gjoint[a]], hMi[gjoint[b]],
-                                               margin, cdir[t, g], chint[t, g])
+            config_hulls(q, i, kin, shapes, sp, n_round, hull_kin, shared_kin, gjoint, V, NB, NO, off, center,
+                         radius, gpairs, poff, cdir[t], chint[t], margin, work, out[i])
 
 
 def in_collision_meshes(checker, Q: np.ndarray) -> np.ndarray:
@@ -312,11 +341,13 @@ def in_collision_meshes(checker, Q: np.ndarray) -> np.ndarray:
 
     tier = checker.exact_tier
     near = np.zeros((Q.shape[0], len(tier.geometry_pairs)), dtype=np.bool_)
-    chunk = max(1, min(CHUNK, Q.shape[0] // (4 * nb.get_num_threads())))
-    with nb.parallel_chunksize(1):
-        cast(Any, hulls_near_batch)(Q, checker.plan.kin, checker.plan.shapes, hulls_order(checker),
-                                    checker.plan.n_round, *_hull_kin(checker),
-                                    *tier._kernel_args()[5:], *tier._warm_args(), MESH_MARGIN, near, chunk)
+    args = _fused_args(checker)
+    if Q.shape[0] <= SERIAL_MAX:
+        cast(Any, hulls_serial)(Q, *_serial_args(checker), MESH_MARGIN, np.empty(Q.shape[0], dtype=np.bool_), near)
+    else:
+        chunk = max(1, min(CHUNK, Q.shape[0] // (4 * nb.get_num_threads())))
+        with nb.parallel_chunksize(1):
+            cast(Any, hulls_near_batch)(Q, *args, MESH_MARGIN, near, chunk)
     out = np.zeros(Q.shape[0], dtype=np.bool_)
     model, data, gm, gd = checker.robot.model, tier._data, tier._geom_model, tier._geom_data
     # per configuration, the geometry pairs whose link pair collides most often first (stop at first)
@@ -374,14 +405,14 @@ def in_collision_hulls(checker, Q: np.ndarray) -> np.ndarray:
     """``(N,)`` bool: ``checker.in_collision(Q)`` for a checker with ``exact="hulls"``, in one compiled pass
     (:func:`hulls_in_collision_batch`, pairs in :func:`hulls_order`). ``Q (N, nq)`` float64
     C-contiguous, already validated."""
-    tier = checker.exact_tier
-    sp = hulls_order(checker)
     out = np.empty(Q.shape[0], dtype=np.bool_)
+    if Q.shape[0] <= SERIAL_MAX:
+        cast(Any, hulls_serial)(Q, *_serial_args(checker), 0.0, out, _NO_NEAR[: Q.shape[0]])
+        return out
+    args = _fused_args(checker)
     chunk = max(1, min(CHUNK, Q.shape[0] // (4 * nb.get_num_threads())))
     with nb.parallel_chunksize(1):
-        cast(Any, hulls_in_collision_batch)(Q, checker.plan.kin, checker.plan.shapes, sp, checker.plan.n_round,
-                                            *_hull_kin(checker), *tier._kernel_args()[5:], *tier._warm_args(), out,
-                                            chunk)
+        cast(Any, hulls_in_collision_batch)(Q, *args, out, chunk)
     return out
 
 
@@ -451,5 +482,6 @@ def flags_serial(q, kin, shapes, sp, n_round, cutoff, out):
         config_flags(q, k, kin, shapes, sp, n_round, cutoff, scratch, ball, out)
 
 
-__all__ = ["config_flags", "flags_batch", "flags_serial", "hulls_in_collision_batch", "hulls_near_batch",
-           "in_collision_hulls", "in_collision_meshes"]
+__all__ = ["HullWork", "config_flags", "config_hulls", "flags_batch", "flags_serial", "hull_work",
+           "hulls_in_collision_batch", "hulls_near_batch", "hulls_serial", "in_collision_hulls", "in_collision_meshes",
+           "same_kinematics"]

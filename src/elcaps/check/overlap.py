@@ -227,7 +227,7 @@ def hull_work(kin, shapes, n_round, hull_kin, npairs):
                     np.zeros(npairs, dtype=np.bool_))
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def config_hulls(q, i, kin, shapes, sp, n_round, hull_kin, shared_kin, gjoint, V, NB, NO, off, center, radius,
                  gpairs, poff, cdir, chint, margin, work, near):
     """The fused pass on configuration ``q[i]``: the shapes' poses, then the shape pairs in the order of

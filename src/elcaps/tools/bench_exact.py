@@ -21,6 +21,12 @@ if TYPE_CHECKING:
     from ..robot.model import Robot
 
 EXACT_TARGETS = {"hulls": (30.0, 100.0), "meshes": (5.0, 10.0)}  # coal / elcaps: all, free on the meshes
+SINGLE_SAMPLES = 300  # configurations of the one-call-per-configuration rows (coal: one call per configuration too)
+
+
+def _one_by_one(call: Callable[[np.ndarray], Any], configurations: list[np.ndarray]) -> None:
+    for q in configurations:
+        call(q)
 
 
 def run_exact_benchmark(robot: Robot, body: BodyModel, mode: str, samples: int = 10000, coal_samples: int = 1000,
@@ -105,6 +111,12 @@ def run_exact_benchmark(robot: Robot, body: BodyModel, mode: str, samples: int =
         us = t_fused / len(batch_q) * 1e6
         rows.append({"name": f"elcaps exact={mode} fused pass (check.overlap.{fused.__name__}) [{kind}]",
                      "us_per_config": us, "configs": len(batch_q), "speedup": coal_us[kind] / us})
+        single_q = list(batch_q[:SINGLE_SAMPLES])
+        say(f"elcaps in_collision(q), exact={mode}, one call per configuration, {len(single_q)} ({kind})")
+        t_single = best_time(partial(_one_by_one, checker.in_collision, single_q), repeat=3)[0]
+        us = t_single / len(single_q) * 1e6
+        rows.append({"name": f"elcaps Checker.in_collision(q) exact={mode}, one call per configuration [{kind}]",
+                     "us_per_config": us, "configs": len(single_q), "speedup": coal_us[kind] / us})
         t_shapes = best_time(partial(shapes_only.in_collision, batch_q), repeat=3)[0]
         rows.append({"name": f"elcaps in_collision shapes alone, batch ({threads} threads) [{kind}]",
                      "us_per_config": t_shapes / len(batch_q) * 1e6, "configs": len(batch_q),
@@ -117,6 +129,7 @@ def run_exact_benchmark(robot: Robot, body: BodyModel, mode: str, samples: int =
     targets = {}
     for i, kind in enumerate(("all", "free")):
         best = [r for r in rows if r["name"].startswith("elcaps") and f"exact={mode}" in r["name"]
+                and "one call" not in r["name"]  # the targets are for batches
                 and r["name"].endswith(f"[{kind}]")]
         row = max(best, key=lambda r: r["speedup"]) if best else None
         target = EXACT_TARGETS[mode][i]

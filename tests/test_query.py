@@ -110,3 +110,26 @@ def test_query_validates_like_the_checker(panda, talos):
         query.distances(far)
     with pytest.raises(InvalidValueError):
         checker.in_collision(far)
+
+
+def test_large_model_single_calls_run_the_batch_kernel_and_agree(load_cached):
+    """A model of >= LARGE_PAIRS shape pairs (Talos's shipped refined model) answers single calls with
+    the batch kernel on a fresh scratch: the same bits as the parallel batch, and bad input still goes
+    to the full validation."""
+    from elcaps.body import BodyModel
+    from elcaps.check import packed
+    from elcaps.robot.files import shipped_model_path
+
+    robot = load_cached("talos")
+    checker = Checker(robot, BodyModel.load(shipped_model_path("talos"), robot=robot))
+    assert packed.is_large(checker._packed())
+    q = robot.random_configurations(2 * SERIAL_MAX + 3, seed=12)
+    batch_d, batch_c = checker.distances(q), checker.in_collision(q)
+    query = checker.query()
+    for k in range(0, len(q), 7):
+        assert np.array_equal(checker.distances(q[k]), batch_d[k])
+        assert np.array_equal(query.distances(q[k]), batch_d[k])
+        assert checker.in_collision(q[k]) == bool(batch_c[k]) == query.in_collision(q[k])
+    assert checker.in_collision(list(q[0])) == bool(batch_c[0])  # a list: the full validation
+    with pytest.raises(InvalidValueError):
+        checker.in_collision(q[0][:-1])

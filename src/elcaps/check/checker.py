@@ -298,9 +298,9 @@ class Checker:
         query = self._query()
         self._blob = query.blob
         if out is None:  # bind only the kernel asked for: the other one compiles on its own first use
-            self._collide = packed.single_kernel(self.method == "paper", "in_collision")
+            self._collide = packed.single_kernel(self.method == "paper", "in_collision", packed.is_large(self._blob))
             return self._collide(q, self._blob)
-        self._distances_into = packed.single_kernel(self.method == "paper", "distances")
+        self._distances_into = packed.single_kernel(self.method == "paper", "distances", packed.is_large(self._blob))
         return self._distances_into(q, self._blob, out)
 
     def min_distance(self, q: np.ndarray) -> float | np.ndarray:

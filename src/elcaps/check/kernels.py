@@ -59,6 +59,7 @@ from .layout import (
     SEG_R_INNER,
     SEG_R_OUTER,
     SEG_SIZE,
+    STATIC_BALLS,
     STATIC_INV_A,
     STATIC_INV_B,
     STATIC_LEN2_A,
@@ -316,11 +317,18 @@ FIRST_GENERAL = 2  # general pairs tested first, likewise
 
 @nb.njit(cache=True, error_model="numpy")  # (not inlined: one compiled copy serves both calls)
 def _general_overlap(k0, k1, oMi, shapes, sp, seg, world, done):
-    """Whether some general shape pair ``k0 <= k < k1`` overlaps (cheapest test first); computes
+    """Whether some general shape pair ``k0 <= k < k1`` overlaps (cheapest test first: the bounding balls
+    about the axis segments' midpoints, the outer and inner capsules, then ``overlap_fast``); computes
     shapes' world params lazily (``done[s]``)."""
+    balls = sp.static[STATIC_BALLS]
     for k in range(k0, k1):
         a = sp.a[k]
         b = sp.b[k]
+        dx = seg[SEG_P0, a] + 0.5 * seg[SEG_D, a] - seg[SEG_P0, b] - 0.5 * seg[SEG_D, b]
+        dy = seg[SEG_P0 + 1, a] + 0.5 * seg[SEG_D + 1, a] - seg[SEG_P0 + 1, b] - 0.5 * seg[SEG_D + 1, b]
+        dz = seg[SEG_P0 + 2, a] + 0.5 * seg[SEG_D + 2, a] - seg[SEG_P0 + 2, b] - 0.5 * seg[SEG_D + 2, b]
+        if dx * dx + dy * dy + dz * dz >= balls[k] * balls[k]:
+            continue  # bounding balls apart
         axis = segment_distance(seg, a, b)
         if axis - seg[SEG_R_OUTER, a] - seg[SEG_R_OUTER, b] >= 0.0:
             continue  # outer capsules apart

@@ -32,11 +32,12 @@ SEG_INV_LEN2 = 9  # 1/|d|² (segment.inverse_len2: 0 for a point)
 SEG_SIZE = 10
 SEG_MOVING = 6  # slots SEG_P0 .. SEG_MOVING - 1 move with the configuration, the others do not
 
-# Rows of ``ShapePairs.static (5, K)``.
+# Rows of ``ShapePairs.static (6, K)``.
 STATIC_R_OUTER = 0  # r_outer(a) + r_outer(b)
 STATIC_LEN2_A, STATIC_LEN2_B = 1, 2  # |d_a|², |d_b|²
 STATIC_INV_A, STATIC_INV_B = 3, 4  # 1/|d_a|², 1/|d_b|²
-STATIC_SIZE = 5
+STATIC_BALLS = 5  # the sum of both shapes' bounding-ball radii (|d|/2 + r_outer each), grown by 1e-12 relative
+STATIC_SIZE = 6
 
 # Rows of ``Scratch.gather (9, K)``: p_a - p_b (3), d_a (3), d_b (3).
 GATHER_R, GATHER_DA, GATHER_DB = 0, 3, 6
@@ -112,6 +113,6 @@ class Scratch(NamedTuple):
 
 
 __all__ = ["GATHER_DA", "GATHER_DB", "GATHER_R", "GATHER_SIZE", "SEG_D", "SEG_INV_LEN2", "SEG_LEN2", "SEG_MOVING",
-           "SEG_P0", "SEG_R_INNER", "SEG_R_OUTER", "SEG_SIZE", "STATIC_INV_A", "STATIC_INV_B", "STATIC_LEN2_A",
-           "STATIC_LEN2_B", "STATIC_R_OUTER", "STATIC_SIZE", "Compiled", "FirstPoses", "KinArrays", "Rows", "Scratch",
-           "ShapePairs", "Shapes"]
+           "SEG_P0", "SEG_R_INNER", "SEG_R_OUTER", "SEG_SIZE", "STATIC_BALLS", "STATIC_INV_A", "STATIC_INV_B",
+           "STATIC_LEN2_A", "STATIC_LEN2_B", "STATIC_R_OUTER", "STATIC_SIZE", "Compiled", "FirstPoses", "KinArrays",
+           "Rows", "Scratch", "ShapePairs", "Shapes"]

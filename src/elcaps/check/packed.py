@@ -36,6 +36,7 @@ from .layout import (
     GATHER_SIZE,
     SEG_MOVING,
     SEG_SIZE,
+    STATIC_SIZE,
     Compiled,
     FirstPoses,
     KinArrays,
@@ -143,9 +144,9 @@ def _compiled(blob, hdr, meta):
                     _seg_f2(blob, hdr, F_SHAPE_LOCAL, ns, PACKED_SIZE), _seg_f2(blob, hdr, F_SEG_LOCAL, ns, SEG_SIZE),
                     _seg_b(blob, hdr, B_NEED_WORLD))
     sp = ShapePairs(_seg_i(blob, hdr, I_SP_A), _seg_i(blob, hdr, I_SP_B), _seg_i(blob, hdr, I_SP_PAIR),
-                    _seg_f2(blob, hdr, F_STATIC, 5, k))
+                    _seg_f2(blob, hdr, F_STATIC, STATIC_SIZE, k))
     csp = ShapePairs(_seg_i(blob, hdr, I_CSP_A), _seg_i(blob, hdr, I_CSP_B), _seg_i(blob, hdr, I_CSP_PAIR),
-                     _seg_f2(blob, hdr, F_CSTATIC, 5, k))
+                     _seg_f2(blob, hdr, F_CSTATIC, STATIC_SIZE, k))
     rows = Rows(_seg_u(blob, hdr, I_ROW_A), _seg_u(blob, hdr, I_ROW_B0), _seg_u(blob, hdr, I_ROW_LEN),
                 _seg_u(blob, hdr, I_ROW_OFF), _seg_u(blob, hdr, I_ROW_SLOT))
     first = FirstPoses(_seg_b(blob, hdr, B_FIRST_JOINT), _seg_b(blob, hdr, B_FIRST_SHAPE))
@@ -153,12 +154,11 @@ def _compiled(blob, hdr, meta):
 
 
 @nb.njit(cache=True, inline="always")
-def _scratch(work, hdr, meta):
-    """The :class:`~elcaps.check.layout.Scratch` as views of the work segment of ``work`` (the blob,
-    or a copy of it): the layout of :func:`elcaps.check.kernels._scratch`."""
+def _scratch_at(work, o, meta):
+    """The :class:`~elcaps.check.layout.Scratch` as views of ``work`` from byte offset ``o``: the layout
+    of :func:`elcaps.check.kernels._scratch`."""
     nj, ns = max(meta[META_N_JOINTS], 1), meta[META_N_SHAPES]
     ng, nbuf = max(meta[META_N_GATHER], ns, 3), meta[META_N_BUFFER]
-    o = hdr[2 * W_WORK]
     oMi = _f2(work, o, nj, 12)
     o += 8 * nj * 12
     world = _f2(work, o, ns, PACKED_SIZE)
@@ -170,6 +170,33 @@ def _scratch(work, hdr, meta):
     buf = _f1(work, o, nbuf, 0)
     o += 8 * nbuf
     return Scratch(oMi, world, seg, gather, buf, _f1(work, o, ns, 0))
+
+
+@nb.njit(cache=True, inline="always")
+def _scratch(work, hdr, meta):
+    """The scratch of the work segment of ``work`` (the blob, or a copy of it)."""
+    return _scratch_at(work, hdr[2 * W_WORK], meta)
+
+
+@nb.njit(cache=True, inline="always")
+def _fresh_scratch(blob, hdr, meta):
+    """A zeroed scratch in an allocation of its own, with the world segments' rows that do not move
+    copied from the blob's initialised work: for the kernels that run several configurations.
+
+    Why not the blob's own work segment: the kernels read the plan's views and write the scratch, and
+    when both lie in one array the compiler must assume that every store may change what the next
+    loads read, so it reloads and does not vectorise the pair loops; a fresh allocation cannot alias
+    the blob. Measured on the shipped Talos model (6,702 shape pairs), ``in_collision`` of 300
+    configurations free on the shapes, one thread: 169 µs per configuration with the blob's work,
+    75 µs with a fresh one (80 µs: the batched kernel on the plan's own arrays). A single call keeps
+    the blob's work: allocating and zeroing costs it 0.5–3 µs, more than it saves on most calls."""
+    work = np.zeros(hdr[2 * W_WORK + 1])
+    fresh = _scratch_at(work, 0, meta)
+    seg = _scratch(blob, hdr, meta).seg
+    for r in range(SEG_MOVING, seg.shape[0]):
+        for c in range(seg.shape[1]):
+            fresh.seg[r, c] = seg[r, c]
+    return fresh
 
 
 def work_size(n_joints: int, n_shapes: int, n_gather: int, n_buffer: int) -> int:
@@ -317,7 +344,7 @@ def packed_distances(q, blob, cutoff, use_cutoff, validate, out):
         return code
     hdr, meta = _header(blob)
     data = _compiled(blob, hdr, meta)
-    scratch = _scratch(blob, hdr, meta)
+    scratch = _fresh_scratch(blob, hdr, meta)
     direct = meta[META_DIRECT] != 0
     for k in range(q.shape[0]):
         K.config_distances(q, k, data.kin, data.shapes, data.shape_pairs, data.rows, direct, cutoff, use_cutoff,
@@ -335,7 +362,7 @@ def packed_in_collision(q, blob, validate, out):
         return code
     hdr, meta = _header(blob)
     data = _compiled(blob, hdr, meta)
-    scratch = _scratch(blob, hdr, meta)
+    scratch = _fresh_scratch(blob, hdr, meta)
     for k in range(q.shape[0]):
         out[k] = K.config_in_collision(q, k, data.kin, data.shapes, data.collision_pairs, meta[META_N_ROUND],
                                        data.first, scratch)
@@ -350,7 +377,7 @@ def packed_in_collision_paper(q, blob, validate, out):
         return code
     hdr, meta = _header(blob)
     data = _compiled(blob, hdr, meta)
-    scratch = _scratch(blob, hdr, meta)
+    scratch = _fresh_scratch(blob, hdr, meta)
     for k in range(q.shape[0]):
         out[k] = K.config_in_collision_paper(q, k, data.kin, data.shapes, data.collision_pairs, scratch)
     return OK
@@ -360,13 +387,30 @@ _SIG_COLLIDE = nb.int64(nb.float64[::1], nb.float64[::1])
 _SIG_DISTANCES = nb.int64(nb.float64[::1], nb.float64[::1], nb.float64[::1])
 
 
-def single_kernel(paper: bool, which: str) -> Any:
+LARGE_PAIRS = 1000  # shape pairs from which a single call runs the batch kernel (a fresh scratch) instead
+
+
+def is_large(blob: np.ndarray) -> bool:
+    """Whether the packed plan has at least :data:`LARGE_PAIRS` shape pairs."""
+    ints = blob.view(np.int64)
+    meta = int(ints[2 * I_META]) // 8
+    return int(ints[meta + META_N_SHAPE_PAIRS]) >= LARGE_PAIRS
+
+
+def single_kernel(paper: bool, which: str, large: bool = False) -> Any:
     """The single-call kernel ``which`` (``"in_collision"`` or ``"distances"``), compiled (or loaded from
     the cache) for its one signature, float64 C-contiguous arrays, and then closed to other types: a
     call with anything else (a list, another dtype or layout, a 2-D array) raises ``TypeError`` at
     dispatch, before any work, which the callers turn into the full validation. That keeps every type
     check out of the Python side of the hot path. Each kernel is compiled on its first request only,
-    so a process that only asks for distances never compiles the overlap tree, and the reverse."""
+    so a process that only asks for distances never compiles the overlap tree, and the reverse.
+
+    ``large`` (:func:`is_large`): a function of the same contract that runs the batch kernel on the one
+    configuration, with its fresh scratch (:func:`_fresh_scratch`): about 1 µs more per call, and on a
+    model of thousands of shape pairs a configuration free on the shapes costs half (Talos's shipped
+    model, 6,702 pairs)."""
+    if large:
+        return _large_collide(paper) if which == "in_collision" else _large_distances()
     kernel: Any
     if which == "in_collision":
         kernel, sig = (single_in_collision_paper if paper else single_in_collision), _SIG_COLLIDE
@@ -379,6 +423,31 @@ def single_kernel(paper: bool, which: str) -> Any:
     return kernel
 
 
+def _one_configuration(q: Any) -> np.ndarray:
+    """``q`` as a (1, nq) view if it is a float64 C-contiguous 1-D array, else ``TypeError``."""
+    if type(q) is not np.ndarray or q.ndim != 1 or q.dtype != np.float64 or not q.flags.c_contiguous:
+        raise TypeError("one configuration: a float64 C-contiguous (nq,) array")
+    return q.reshape(1, -1)
+
+
+def _large_collide(paper: bool) -> Any:
+    many = packed_in_collision_paper if paper else packed_in_collision
+    hit = np.empty(1, dtype=np.bool_)
+
+    def collide(q: np.ndarray, blob: np.ndarray) -> int:
+        code = many(_one_configuration(q), blob, True, hit)
+        return int(code) if code else (HIT if hit[0] else FREE)
+
+    return collide
+
+
+def _large_distances() -> Any:
+    def distances_into(q: np.ndarray, blob: np.ndarray, out: np.ndarray) -> int:
+        return int(packed_distances(_one_configuration(q), blob, 0.0, False, True, out.reshape(1, -1)))
+
+    return distances_into
+
+
 def single_kernels(paper: bool) -> tuple[Any, Any]:
     """``(in_collision, distances)``: both :func:`single_kernel` s."""
     return single_kernel(paper, "in_collision"), single_kernel(paper, "distances")
@@ -387,6 +456,6 @@ def single_kernels(paper: bool) -> tuple[Any, Any]:
 _CLOSED: set = set()  # the single-call kernels compiled for their one signature and closed
 
 
-__all__ = ["FREE", "HIT", "OK", "check_rows", "init_work", "pack", "packed_distances", "packed_in_collision",
-           "packed_in_collision_paper", "single_distances", "single_in_collision", "single_in_collision_paper",
-           "single_kernel", "single_kernels", "work_size"]
+__all__ = ["FREE", "HIT", "LARGE_PAIRS", "OK", "check_rows", "init_work", "is_large", "pack", "packed_distances",
+           "packed_in_collision", "packed_in_collision_paper", "single_distances", "single_in_collision",
+           "single_in_collision_paper", "single_kernel", "single_kernels", "work_size"]

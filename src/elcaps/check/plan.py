@@ -35,6 +35,7 @@ from .layout import (
     SEG_R_INNER,
     SEG_R_OUTER,
     SEG_SIZE,
+    STATIC_BALLS,
     STATIC_INV_A,
     STATIC_INV_B,
     STATIC_LEN2_A,
@@ -177,6 +178,8 @@ def _shape_pairs(pairs: tuple[tuple[str, str], ...], shapes: Shapes,
     static[STATIC_R_OUTER] = seg[sa, SEG_R_OUTER] + seg[sb, SEG_R_OUTER]
     static[STATIC_LEN2_A], static[STATIC_LEN2_B] = seg[sa, SEG_LEN2], seg[sb, SEG_LEN2]
     static[STATIC_INV_A], static[STATIC_INV_B] = seg[sa, SEG_INV_LEN2], seg[sb, SEG_INV_LEN2]
+    ball = 0.5 * np.sqrt(seg[:, SEG_LEN2]) + seg[:, SEG_R_OUTER]  # (S,) ball about each axis segment's midpoint
+    static[STATIC_BALLS] = (ball[sa] + ball[sb]) * (1.0 + 1e-12)
     return (ShapePairs(np.ascontiguousarray(sa), np.ascontiguousarray(sb), np.ascontiguousarray(sp[:, 2]), static),
             len(round_pairs))
 

@@ -62,11 +62,11 @@ class Query:
         """The compiled single-call kernel ``distances_into(q, blob, out (P,))`` -> 0, or > 0 likewise."""
 
     def _first_collide(self, q: np.ndarray, blob: np.ndarray) -> int:
-        self.collide = packed.single_kernel(self._paper, "in_collision")
+        self.collide = packed.single_kernel(self._paper, "in_collision", packed.is_large(self.blob))
         return self.collide(q, blob)
 
     def _first_distances(self, q: np.ndarray, blob: np.ndarray, out: np.ndarray) -> int:
-        self.distances_into = packed.single_kernel(self._paper, "distances")
+        self.distances_into = packed.single_kernel(self._paper, "distances", packed.is_large(self.blob))
         return self.distances_into(q, blob, out)
 
     def distances(self, q: np.ndarray) -> np.ndarray:

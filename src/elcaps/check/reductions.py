@@ -27,15 +27,13 @@ if TYPE_CHECKING:
 
 @nb.njit(cache=True)
 def _reduce_chunk(q, k0, k1, blob, value, index, count):
-    """:func:`reduce_batch` for configurations ``k0 <= k < k1``, with scratch of its own (a copy of
-    the packed ``blob``)."""
-    local = blob.copy()
-    P.init_work(local)
-    hdr, meta = P._header(local)
+    """:func:`reduce_batch` for configurations ``k0 <= k < k1``, with scratch of its own
+    (:func:`elcaps.check.packed._fresh_scratch`)."""
+    hdr, meta = P._header(blob)
     n_pairs = meta[P.META_N_PAIRS]
     direct = meta[P.META_DIRECT] != 0
-    data = P._compiled(local, hdr, meta)
-    scratch = P._scratch(local, hdr, meta)
+    data = P._compiled(blob, hdr, meta)
+    scratch = P._fresh_scratch(blob, hdr, meta)
     qrow = np.empty((1, q.shape[1]))
     row = np.empty((1, n_pairs))
     for k in range(k0, k1):

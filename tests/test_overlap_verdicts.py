@@ -1,4 +1,4 @@
-"""The exact tier's cheap pre-tests (``elcaps.check.overlap``): a separating plane or a point inside both
+"""The exact tier's cheap pre-tests (``elcaps.check.certificates``): a separating plane or a point inside both
 shapes decides a shape pair before GJK. Checked on seeded random pairs of every kind near contact
 against the narrow phase's certified signed distance (itself checked against coal and sampling in
 test_narrowphase_*): ``APART`` only where the distance is positive, ``OVERLAP`` only where it is negative."""
@@ -7,12 +7,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from helpers import KINDS, random_shape
 
+from elcaps.check.certificates import APART, OVERLAP, UNDECIDED, ball_buffer, cheap_verdict, pose_balls
 from elcaps.check.layout import SEG_D, SEG_INV_LEN2, SEG_LEN2, SEG_P0, SEG_R_INNER, SEG_R_OUTER, SEG_SIZE
-from elcaps.check.overlap import APART, OVERLAP, UNDECIDED, _cheap_verdict, ball_buffer, pose_balls
 from elcaps.geometry.narrowphase.api import distance
 from elcaps.geometry.narrowphase.segment import axis_segment
+from helpers import KINDS, random_shape
 
 
 def _columns(*packed: np.ndarray) -> np.ndarray:
@@ -35,7 +35,7 @@ def test_cheap_verdicts_agree_with_the_signed_distance(kind_a, kind_b):
         a = random_shape(kind_a, rng, 0.1)
         b = random_shape(kind_b, rng, 0.1, center=a.packed()[1][:3] + rng.normal(size=3) * 0.12)
         pa, pb = a.packed()[1], b.packed()[1]
-        verdict = _cheap_verdict(_columns(pa, pb), 0, 1, pa, pb)
+        verdict = cheap_verdict(_columns(pa, pb), 0, 1, pa, pb)
         counts[verdict] += 1
         d = distance(a, b).distance
         if verdict == APART:

@@ -46,6 +46,7 @@ from ..geometry.narrowphase.kernels import general_value_bounded, overlap_fast, 
 from ..geometry.narrowphase.segment import segment_params_core
 from ..geometry.shapes import P_CENTER, P_HALF, P_ROT, PACKED_SIZE
 from ..robot.kinematics import joint_placements_one
+from .certificates import OVERLAP, UNDECIDED, cheap_verdict
 from .layout import (
     GATHER_DA,
     GATHER_DB,
@@ -318,7 +319,8 @@ FIRST_GENERAL = 2  # general pairs tested first, likewise
 @nb.njit(cache=True, error_model="numpy")  # (not inlined: one compiled copy serves both calls)
 def _general_overlap(k0, k1, oMi, shapes, sp, seg, world, done):
     """Whether some general shape pair ``k0 <= k < k1`` overlaps (cheapest test first: the bounding balls
-    about the axis segments' midpoints, the outer and inner capsules, then ``overlap_fast``); computes
+    about the axis segments' midpoints, the outer and inner capsules, a separating plane or an interior
+    point (:func:`elcaps.check.certificates.cheap_verdict`), then ``overlap_fast``); computes
     shapes' world params lazily (``done[s]``)."""
     balls = sp.static[STATIC_BALLS]
     for k in range(k0, k1):
@@ -340,7 +342,10 @@ def _general_overlap(k0, k1, oMi, shapes, sp, seg, world, done):
         if done[b] == 0.0:
             world_shape(b, oMi, shapes.joint, shapes.local, world)
             done[b] = 1.0
-        if overlap_fast(shapes.kind[a], world[a], shapes.kind[b], world[b]):
+        verdict = cheap_verdict(seg, a, b, world[a], world[b])
+        if verdict == OVERLAP:
+            return True
+        if verdict == UNDECIDED and overlap_fast(shapes.kind[a], world[a], shapes.kind[b], world[b]):
             return True
     return False
 

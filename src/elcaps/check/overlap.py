@@ -20,131 +20,23 @@ the meshes and on their convex hulls: the flags are a certified filter for the e
 
 from __future__ import annotations
 
-import math
 from typing import Any, NamedTuple, cast
 
 import numba as nb
 import numpy as np
 
 from ..geometry.narrowphase.kernels import general_value_bounded, overlap_fast
-from ..geometry.shapes import P_A, P_B, P_C, P_CENTER, P_HALF, P_ROT
 from ..robot.kinematics import joint_placements_one
+from .certificates import OVERLAP, UNDECIDED, ball_buffer, balls_apart, cheap_verdict, pose_balls
 from .exact.kernels import hull_pair_near, placement_buffer
 from .kernels import CHUNK, _pose, _scratch, round_block, segment_distance, world_shape
-from .layout import SEG_D, SEG_LEN2, SEG_P0, SEG_R_INNER, SEG_R_OUTER, KinArrays, Scratch, ShapePairs, Shapes
-
-
-@nb.njit(cache=True, inline="always")
-def ball_buffer(seg):
-    """``(4, S)`` per-shape bounding balls for :func:`pose_balls`: rows 0–2 the centre (set per
-    configuration), row 3 the radius (half the axis length plus the outer radius, grown by a relative
-    1e-12 so that rounding stays on the safe side), set here from the static rows of ``seg``."""
-    ns = seg.shape[1]
-    ball = np.empty((4, ns))
-    for s in range(ns):
-        ball[3, s] = (0.5 * math.sqrt(seg[SEG_LEN2, s]) + seg[SEG_R_OUTER, s]) * (1.0 + 1e-12)
-    return ball
-
-
-@nb.njit(cache=True, inline="always")
-def pose_balls(seg, ns, ball):
-    """Centres ``ball[0:3, s]`` of the first ``ns`` shapes' bounding balls: their axis segment's
-    midpoint in the world (``seg`` posed)."""
-    for s in range(ns):
-        ball[0, s] = seg[SEG_P0, s] + 0.5 * seg[SEG_D, s]
-        ball[1, s] = seg[SEG_P0 + 1, s] + 0.5 * seg[SEG_D + 1, s]
-        ball[2, s] = seg[SEG_P0 + 2, s] + 0.5 * seg[SEG_D + 2, s]
-
-
-@nb.njit(cache=True, inline="always")
-def _balls_apart(ball, a, b, cutoff) -> bool:
-    """Whether the bounding balls of shapes ``a``, ``b`` are at least ``cutoff`` apart: then the shapes are."""
-    dx = ball[0, a] - ball[0, b]
-    dy = ball[1, a] - ball[1, b]
-    dz = ball[2, a] - ball[2, b]
-    rr = ball[3, a] + ball[3, b] + cutoff
-    return dx * dx + dy * dy + dz * dz >= rr * rr
-
-
-@nb.njit(cache=True, inline="always")
-def _support_norm(w, nx, ny, nz) -> float:
-    """Support of a packed shape ``w (16,)`` (centre at 0) in direction ``n`` (not normalised): the
-    segment ``±w[P_HALF] z`` plus the ellipsoid of radii ``w[P_A], w[P_B], w[P_C]`` on the axes ``x, y, z``
-    (columns of the rotation at ``P_ROT``, row-major) — every kind of :mod:`elcaps.geometry.shapes` has this form."""
-    ux = w[P_ROT] * nx + w[P_ROT + 3] * ny + w[P_ROT + 6] * nz
-    uy = w[P_ROT + 1] * nx + w[P_ROT + 4] * ny + w[P_ROT + 7] * nz
-    uz = w[P_ROT + 2] * nx + w[P_ROT + 5] * ny + w[P_ROT + 8] * nz
-    return w[P_HALF] * abs(uz) + math.sqrt((w[P_A] * ux) ** 2 + (w[P_B] * uy) ** 2 + (w[P_C] * uz) ** 2)
-
-
-@nb.njit(cache=True, inline="always")
-def _apart_along(wa, wb, nx, ny, nz) -> bool:
-    """Whether a plane normal to ``n`` separates the packed shapes ``wa``, ``wb`` (support functions;
-    a relative margin of 1e-9 keeps rounding on the safe side)."""
-    gap = ((wb[P_CENTER] - wa[P_CENTER]) * nx + (wb[P_CENTER + 1] - wa[P_CENTER + 1]) * ny
-           + (wb[P_CENTER + 2] - wa[P_CENTER + 2]) * nz)
-    reach = _support_norm(wa, nx, ny, nz) + _support_norm(wb, nx, ny, nz)
-    return gap > 0.0 and reach < gap * (1.0 - 1e-9)
-
-
-@nb.njit(cache=True, inline="always")
-def _clamp01(t: float) -> float:
-    return 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
-
-
-APART, OVERLAP, UNDECIDED = 0, 1, 2  # verdicts of :func:`_cheap_verdict`
-INSIDE_MARGIN = 1e-9  # a point certifies overlap only if its ellipsoidal norm² is below 1 - this
-
-
-@nb.njit(cache=True, inline="always")
-def _inside(w, x, y, z) -> bool:
-    """Whether the point ``(x, y, z)`` lies inside the packed shape ``w (16,)`` with a relative margin:
-    the shape is its axis segment ``c ± h z`` swept by the ellipsoid of radii ``a, b, c``, so the point
-    is inside iff its ellipsoidal norm from the segment's nearest point along ``z`` is at most 1."""
-    px, py, pz = x - w[P_CENTER], y - w[P_CENTER + 1], z - w[P_CENTER + 2]
-    ux = w[P_ROT] * px + w[P_ROT + 3] * py + w[P_ROT + 6] * pz
-    uy = w[P_ROT + 1] * px + w[P_ROT + 4] * py + w[P_ROT + 7] * pz
-    uz = w[P_ROT + 2] * px + w[P_ROT + 5] * py + w[P_ROT + 8] * pz
-    h = w[P_HALF]
-    dz = uz - h if uz > h else (uz + h if uz < -h else 0.0)
-    return (ux / w[P_A]) ** 2 + (uy / w[P_B]) ** 2 + (dz / w[P_C]) ** 2 < 1.0 - INSIDE_MARGIN
-
-
-@nb.njit(cache=True, inline="always")
-def _cheap_verdict(seg, a, b, wa, wb) -> int:
-    """What cheap tests say of shapes ``a``, ``b`` (``seg`` columns, world params ``wa``, ``wb``):
-    :data:`APART` if a plane separates them (tried normal to the centres' offset, then along the offset
-    of their axis segments' closest points: approximate closest points are fine, any normal gives a
-    certified answer); :data:`OVERLAP` if one of those closest points, which lies on its own shape's
-    axis and so inside that shape, lies inside the other shape too; else :data:`UNDECIDED`."""
-    if _apart_along(wa, wb, wb[P_CENTER] - wa[P_CENTER], wb[P_CENTER + 1] - wa[P_CENTER + 1],
-                    wb[P_CENTER + 2] - wa[P_CENTER + 2]):
-        return APART
-    dax, day, daz = seg[SEG_D, a], seg[SEG_D + 1, a], seg[SEG_D + 2, a]
-    dbx, dby, dbz = seg[SEG_D, b], seg[SEG_D + 1, b], seg[SEG_D + 2, b]
-    rx, ry = seg[SEG_P0, a] - seg[SEG_P0, b], seg[SEG_P0 + 1, a] - seg[SEG_P0 + 1, b]
-    rz = seg[SEG_P0 + 2, a] - seg[SEG_P0 + 2, b]
-    aa, bb = seg[SEG_LEN2, a], seg[SEG_LEN2, b]
-    ab = dax * dbx + day * dby + daz * dbz
-    ar = dax * rx + day * ry + daz * rz
-    br = dbx * rx + dby * ry + dbz * rz
-    den = aa * bb - ab * ab
-    t = _clamp01((ab * br - ar * bb) / den) if den > 1e-300 else 0.0
-    u = _clamp01((ab * t + br) / bb) if bb > 0.0 else 0.0
-    t = _clamp01((ab * u - ar) / aa) if aa > 0.0 else 0.0
-    pax, pay, paz = seg[SEG_P0, a] + t * dax, seg[SEG_P0 + 1, a] + t * day, seg[SEG_P0 + 2, a] + t * daz
-    pbx, pby, pbz = seg[SEG_P0, b] + u * dbx, seg[SEG_P0 + 1, b] + u * dby, seg[SEG_P0 + 2, b] + u * dbz
-    if _apart_along(wa, wb, pbx - pax, pby - pay, pbz - paz):
-        return APART
-    if _inside(wb, pax, pay, paz) or _inside(wa, pbx, pby, pbz):
-        return OVERLAP
-    return UNDECIDED
+from .layout import SEG_R_INNER, SEG_R_OUTER, KinArrays, Scratch, ShapePairs, Shapes
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
 def _shape_pair_close(k, a, b, n_round, shape_kind, shape_joint, shape_local, oMi, world, seg, done, ball) -> bool:
     """Whether shape pair ``k`` (shapes ``a``, ``b``) overlaps (the test of :func:`config_flags`, cutoff 0)."""
-    if _balls_apart(ball, a, b, 0.0):
+    if balls_apart(ball, a, b, 0.0):
         return False
     axis = segment_distance(seg, a, b)
     if axis - seg[SEG_R_OUTER, a] - seg[SEG_R_OUTER, b] >= 0.0:
@@ -157,7 +49,7 @@ def _shape_pair_close(k, a, b, n_round, shape_kind, shape_joint, shape_local, oM
     if done[b] == 0.0:
         world_shape(b, oMi, shape_joint, shape_local, world)
         done[b] = 1.0
-    verdict = _cheap_verdict(seg, a, b, world[a], world[b])
+    verdict = cheap_verdict(seg, a, b, world[a], world[b])
     if verdict != UNDECIDED:
         return verdict == OVERLAP
     return overlap_fast(shape_kind[a], world[a], shape_kind[b], world[b])
@@ -440,7 +332,7 @@ def config_flags(q, i, kin, shapes, sp, n_round, cutoff, scratch, ball, out):
             continue
         a = sp_a[k]
         b = sp_b[k]
-        if _balls_apart(ball, a, b, cutoff):
+        if balls_apart(ball, a, b, cutoff):
             continue
         axis = segment_distance(seg, a, b)
         if axis - seg[SEG_R_OUTER, a] - seg[SEG_R_OUTER, b] >= cutoff:
@@ -455,7 +347,7 @@ def config_flags(q, i, kin, shapes, sp, n_round, cutoff, scratch, ball, out):
             world_shape(b, oMi, shape_joint, shape_local, world)
             done[b] = 1.0
         if cutoff == 0.0:
-            verdict = _cheap_verdict(seg, a, b, world[a], world[b])
+            verdict = cheap_verdict(seg, a, b, world[a], world[b])
             out[i, p] = (verdict == OVERLAP if verdict != UNDECIDED
                          else overlap_fast(shape_kind[a], world[a], shape_kind[b], world[b]))
         else:

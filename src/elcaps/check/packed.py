@@ -179,24 +179,19 @@ def _scratch(work, hdr, meta):
 
 
 @nb.njit(cache=True, inline="always")
-def _fresh_scratch(blob, hdr, meta):
-    """A zeroed scratch in an allocation of its own, with the world segments' rows that do not move
-    copied from the blob's initialised work: for the kernels that run several configurations.
+def _fresh_scratch(data, meta):
+    """The scratch of :func:`elcaps.check.kernels._scratch` (arrays of their own), for the kernels that
+    run several configurations; ``data``: :func:`_compiled`.
 
     Why not the blob's own work segment: the kernels read the plan's views and write the scratch, and
-    when both lie in one array the compiler must assume that every store may change what the next
-    loads read, so it reloads and does not vectorise the pair loops; a fresh allocation cannot alias
-    the blob. Measured on the shipped Talos model (6,702 shape pairs), ``in_collision`` of 300
-    configurations free on the shapes, one thread: 169 µs per configuration with the blob's work,
-    75 µs with a fresh one (80 µs: the batched kernel on the plan's own arrays). A single call keeps
-    the blob's work: allocating and zeroing costs it 0.5–3 µs, more than it saves on most calls."""
-    work = np.zeros(hdr[2 * W_WORK + 1])
-    fresh = _scratch_at(work, 0, meta)
-    seg = _scratch(blob, hdr, meta).seg
-    for r in range(SEG_MOVING, seg.shape[0]):
-        for c in range(seg.shape[1]):
-            fresh.seg[r, c] = seg[r, c]
-    return fresh
+    when they lie in one array (or the scratch's parts in one allocation) the compiler must assume
+    that every store may change what the next loads read, so it reloads and does not vectorise the
+    pair loops; separate fresh allocations cannot alias anything. Measured on the shipped Talos model
+    (6,702 shape pairs), ``in_collision`` of 300 configurations free on the shapes, one thread: 169 µs
+    per configuration with the blob's work, 75 µs with fresh arrays (80 µs: the batched kernel on the
+    plan's own arrays). A single call keeps the blob's work: the allocations would cost it more than
+    they save on most calls (:func:`is_large`)."""
+    return K._scratch(data.kin, data.shapes, meta[META_N_GATHER], meta[META_N_BUFFER])
 
 
 def work_size(n_joints: int, n_shapes: int, n_gather: int, n_buffer: int) -> int:
@@ -344,7 +339,7 @@ def packed_distances(q, blob, cutoff, use_cutoff, validate, out):
         return code
     hdr, meta = _header(blob)
     data = _compiled(blob, hdr, meta)
-    scratch = _fresh_scratch(blob, hdr, meta)
+    scratch = _fresh_scratch(data, meta)
     direct = meta[META_DIRECT] != 0
     for k in range(q.shape[0]):
         K.config_distances(q, k, data.kin, data.shapes, data.shape_pairs, data.rows, direct, cutoff, use_cutoff,
@@ -362,7 +357,7 @@ def packed_in_collision(q, blob, validate, out):
         return code
     hdr, meta = _header(blob)
     data = _compiled(blob, hdr, meta)
-    scratch = _fresh_scratch(blob, hdr, meta)
+    scratch = _fresh_scratch(data, meta)
     for k in range(q.shape[0]):
         out[k] = K.config_in_collision(q, k, data.kin, data.shapes, data.collision_pairs, meta[META_N_ROUND],
                                        data.first, scratch)
@@ -377,7 +372,7 @@ def packed_in_collision_paper(q, blob, validate, out):
         return code
     hdr, meta = _header(blob)
     data = _compiled(blob, hdr, meta)
-    scratch = _fresh_scratch(blob, hdr, meta)
+    scratch = _fresh_scratch(data, meta)
     for k in range(q.shape[0]):
         out[k] = K.config_in_collision_paper(q, k, data.kin, data.shapes, data.collision_pairs, scratch)
     return OK

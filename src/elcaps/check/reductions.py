@@ -33,7 +33,7 @@ def _reduce_chunk(q, k0, k1, blob, value, index, count):
     n_pairs = meta[P.META_N_PAIRS]
     direct = meta[P.META_DIRECT] != 0
     data = P._compiled(blob, hdr, meta)
-    scratch = P._fresh_scratch(blob, hdr, meta)
+    scratch = P._fresh_scratch(data, meta)
     qrow = np.empty((1, q.shape[1]))
     row = np.empty((1, n_pairs))
     for k in range(k0, k1):

@@ -58,3 +58,18 @@ def test_unknown_robot_is_one_line_exit_2(capsys):
     assert main(["warmup", "--robot", "no-such-robot"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no-such-robot" in err[0]
+
+
+def test_first_run_is_told_from_the_cache(tmp_path):
+    """``elcaps.cli.first_run.kernels_cached``: False with an empty numba cache (a fresh process, a
+    throw-away NUMBA_CACHE_DIR), and the note names where the cache is."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("from elcaps.cli.first_run import kernels_cached, first_run_note; "
+            "print(kernels_cached()); print(first_run_note())")
+    out = subprocess.run([sys.executable, "-c", code], env=dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path)),
+                         capture_output=True, text=True, check=True).stdout.splitlines()
+    assert out[0] == "False"
+    assert str(tmp_path) in out[1] and "elcaps warmup" in out[1]

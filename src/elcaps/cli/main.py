@@ -94,6 +94,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     def one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
         sys.stderr.write(f"elcaps {args.command}: warning: {_one_line(str(message))}\n")
 
+    from .first_run import first_run_note
+
+    note = first_run_note() if sys.stderr.isatty() else None  # for a person at a terminal; logs keep one line
+    if note:
+        sys.stderr.write(f"elcaps {args.command}: {note}\n")
     try:
         with warnings.catch_warnings():
             warnings.showwarning = one_line_warning

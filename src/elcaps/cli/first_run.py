@@ -10,6 +10,7 @@ sources; :func:`first_run_note` turns a "no" into one line for stderr.
 from __future__ import annotations
 
 import importlib
+from typing import Any
 
 SENTINELS = (("elcaps.fitting._kernels", "nelder_mead"), ("elcaps.check.kernels", "config_distances"),
              ("elcaps.geometry.narrowphase.epa", "epa_depth"))
@@ -34,7 +35,8 @@ def cache_location() -> str:
     """Where numba keeps the checker's compiled kernels (a folder)."""
     from ..check import kernels
 
-    return str(kernels.config_distances._cache._cache_path)
+    dispatcher: Any = kernels.config_distances
+    return str(dispatcher._cache._cache_path)
 
 
 def first_run_note() -> str | None:

@@ -14,14 +14,14 @@ side by side in one run:
 - coal through Pinocchio on the same shapes (``elcaps.export.to_geometry_model``) and on the
   meshes, ``computeCollisions(stop_at_first=True)``, one configuration per call.
 
-It prints µs per configuration and the ratio coal / elcaps.
+It prints µs per configuration and each row's time over elcaps' one-call and batched times (for the
+coal rows: how many times faster elcaps is).
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
-import time
 import warnings
 
 import numba
@@ -31,6 +31,7 @@ import elcaps
 from elcaps.export.geometry_model import to_geometry_model
 from elcaps.robot.files import shipped_robots_dir
 from elcaps.tools.bench_coal import coal_collisions, mesh_geometry_model
+from elcaps.tools.bench_timing import best_time
 
 PLANNING_JOINTS = {
     "talos": ["torso_1_joint", "torso_2_joint"]
@@ -40,13 +41,8 @@ PLANNING_JOINTS = {
 
 
 def best(fn, repeats: int) -> float:
-    fn()
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+    """Smallest wall seconds of ``repeats`` runs (after a warm-up run)."""
+    return best_time(fn, repeats)[0]
 
 
 def free_configurations(robot, checker: elcaps.Checker, n: int, seed: int) -> np.ndarray:
@@ -91,9 +87,9 @@ def measure(name: str, which: str, n: int, seed: int, repeats: int) -> list[tupl
            (f"elcaps in_collision(Q), batch ({numba.get_num_threads()} threads)", batch),
            ("coal on the same shapes, computeCollisions (stop at first)", shapes_wall / len(Q) * 1e6),
            ("coal on the meshes, computeCollisions (stop at first)", mesh_wall / len(Q) * 1e6)]
-    print(f"{'row':62} {'µs/config':>10} {'coal/single':>12} {'coal/batch':>11}")
+    print(f"{'row':62} {'µs/config':>10} {'/ elcaps one':>12} {'/ elcaps batch':>14}")
     for label, us in out:
-        print(f"{label:62} {us:10.2f} {us / single:12.2f} {us / batch:11.2f}")
+        print(f"{label:62} {us:10.2f} {us / single:12.2f} {us / batch:14.2f}")
     return out
 
 

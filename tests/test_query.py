@@ -117,12 +117,12 @@ def test_large_model_single_calls_run_the_batch_kernel_and_agree(load_cached):
     the batch kernel on a fresh scratch: the same bits as the parallel batch, and bad input still goes
     to the full validation."""
     from elcaps.body import BodyModel
-    from elcaps.check import packed
+    from elcaps.check import single
     from elcaps.robot.files import shipped_model_path
 
     robot = load_cached("talos")
     checker = Checker(robot, BodyModel.load(shipped_model_path("talos"), robot=robot))
-    assert packed.is_large(checker._packed())
+    assert single.is_large(checker._packed())
     q = robot.random_configurations(2 * SERIAL_MAX + 3, seed=12)
     batch_d, batch_c = checker.distances(q), checker.in_collision(q)
     query = checker.query()

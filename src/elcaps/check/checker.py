@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 
 import numba
 import numpy as np
@@ -13,7 +14,7 @@ from ..errors import InvalidValueError
 from ..robot.kinematics import Kinematics
 from ..robot.model import Robot
 from . import kernels as batch
-from . import overlap, packed, reductions
+from . import overlap, packed, reductions, single
 from .exact.tier import MODES as EXACT_MODES
 from .exact.tier import ExactTier
 from .plan import CheckPlan, plan_checker
@@ -23,11 +24,6 @@ SERIAL_MAX = batch.CHUNK  # batches up to this size run on the calling thread
 _F64 = np.dtype(np.float64)
 _NDARRAY, _EMPTY = np.ndarray, np.empty
 _HIT, _BAD = packed.HIT, packed.BAD_SHAPE
-
-
-def _general_path(*_args: object) -> int:
-    """The single-call slot of a checker with an exact tier: "take the general path"."""
-    return _BAD
 
 
 class Checker:
@@ -96,7 +92,9 @@ class Checker:
         self._n_pairs = len(self.pairs)
         self.exact_tier: ExactTier | None = ExactTier(robot, self.pairs, mode=exact) if exact else None
         if self.exact_tier is not None:  # single calls take the general path, without raising on the way
-            self._collide = self._distances_into = _general_path
+            self._collide = self._distances_into = single.general_path
+            if exact == "hulls":  # except in_collision(q) on the hulls: the fused pass on this thread
+                self._collide = partial(single.hulls_collide, self)
 
     # -- properties ------------------------------------------------------------------------------
     @property
@@ -294,13 +292,13 @@ class Checker:
     def _bind_single(self, q: np.ndarray, blob: np.ndarray, out: np.ndarray | None = None) -> int:
         """A single-call kernel before its first use: binds the checker's own Query's kernel for this
         call (``_collide`` or ``_distances_into``) and its blob (``_blob``), then runs the call. With an exact
-        tier they are :func:`_general_path` instead."""
+        tier they are :func:`elcaps.check.single.general_path` instead."""
         query = self._query()
         self._blob = query.blob
         if out is None:  # bind only the kernel asked for: the other one compiles on its own first use
-            self._collide = packed.single_kernel(self.method == "paper", "in_collision", packed.is_large(self._blob))
+            self._collide = single.single_kernel(self.method == "paper", "in_collision", single.is_large(self._blob))
             return self._collide(q, self._blob)
-        self._distances_into = packed.single_kernel(self.method == "paper", "distances", packed.is_large(self._blob))
+        self._distances_into = single.single_kernel(self.method == "paper", "distances", single.is_large(self._blob))
         return self._distances_into(q, self._blob, out)
 
     def min_distance(self, q: np.ndarray) -> float | np.ndarray:

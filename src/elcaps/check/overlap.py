@@ -29,8 +29,10 @@ from ..geometry.narrowphase.kernels import general_value_bounded, overlap_fast
 from ..robot.kinematics import joint_placements_one
 from .certificates import OVERLAP, UNDECIDED, ball_buffer, balls_apart, cheap_verdict, pose_balls
 from .exact.kernels import hull_pair_near, placement_buffer
+from .hulls_packed import pack_hulls, unpack
 from .kernels import CHUNK, _pose, _scratch, round_block, segment_distance, world_shape
-from .layout import SEG_R_INNER, SEG_R_OUTER, KinArrays, Scratch, ShapePairs, Shapes
+from .layout import SEG_R_INNER, SEG_R_OUTER, KinArrays, Scratch, ShapePairs
+from .packed import OK, check_rows
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
@@ -89,13 +91,21 @@ def _fused_args(checker) -> tuple:
     return found
 
 
-def _serial_args(checker) -> tuple:
-    """:func:`_fused_args` with its named tuples flattened, for :func:`hulls_serial` (cached)."""
-    found = checker.__dict__.get("_serial_args")
+def _hulls_blob(checker) -> np.ndarray:
+    """:func:`_fused_args` packed into one blob for :func:`hulls_single` (cached on the checker)."""
+    found = checker.__dict__.get("_hulls_blob")
     if found is None:
-        kin, shapes, sp, n_round, hull_kin, *rest = _fused_args(checker)
-        found = checker.__dict__["_serial_args"] = (*kin, *shapes, *sp, n_round, *hull_kin, *rest)
+        kin, shapes, sp, n_round, hull_kin, shared_kin, *hulls, _cdir, _chint = _fused_args(checker)
+        found = checker.__dict__["_hulls_blob"] = pack_hulls(kin, shapes, sp, n_round, hull_kin, shared_kin, *hulls)
     return found
+
+
+def hulls_serial(checker, Q: np.ndarray, margin: float, out: np.ndarray, near: np.ndarray) -> bool:
+    """:func:`hulls_single` on the checker's blobs; False (nothing written) if ``Q`` needs the full
+    validation."""
+    single: Any = hulls_single
+    return single(Q, _hulls_blob(checker), checker._packed(), *checker.exact_tier._warm_args(), margin, out,
+                  near) == OK
 
 
 SERIAL_MAX = CHUNK  # batches up to this size run on the calling thread (no thread launch)
@@ -188,22 +198,23 @@ def hulls_in_collision_batch(q, kin, shapes, sp, n_round, hull_kin, shared_kin, 
 
 
 @nb.njit(cache=True, error_model="numpy")
-def hulls_serial(q, k_parent, k_code, k_idx_q, k_placement, k_axis, s_joint, s_kind, s_local, s_segment, s_need_world,
-                 sp_a, sp_b, sp_pair, sp_static, n_round, h_parent, h_code, h_idx_q, h_placement, h_axis, shared_kin,
-                 gjoint, V, NB, NO, off, center, radius, gpairs, poff, cdir, chint, margin, out, near):
+def hulls_single(q, blob, shapes_blob, cdir, chint, margin, out, near):
     """:func:`hulls_in_collision_batch` (``near`` (N, 0)) or :func:`hulls_near_batch` (``near (N, GP)``,
     zeroed by the caller) on the calling thread, for single calls and small batches: no thread launch
-    (about 20 µs per call), and the plan's named tuples passed as their arrays (:func:`_serial_args`:
-    numba's dispatch types a named tuple of arrays about ten times slower than its arrays). ``out (N,)``."""
-    kin = KinArrays(k_parent, k_code, k_idx_q, k_placement, k_axis)
-    shapes = Shapes(s_joint, s_kind, s_local, s_segment, s_need_world)
-    sp = ShapePairs(sp_a, sp_b, sp_pair, sp_static)
-    hull_kin = KinArrays(h_parent, h_code, h_idx_q, h_placement, h_axis)
+    (about 20 µs per call), and the fused pass's data as views of one blob (:func:`_hulls_blob`), so
+    that numba's dispatch types seven arguments, not thirty-six. ``q (N, nq)`` is validated first
+    against the shapes' packed plan (:func:`elcaps.check.packed.check_rows`): returns its code, and
+    ``out (N,)`` is written only when it is :data:`~elcaps.check.packed.OK`."""
+    code = check_rows(q, shapes_blob)
+    if code != OK:
+        return code
+    kin, shapes, sp, n_round, hull_kin, shared_kin, gjoint, V, NB, NO, off, center, radius, gpairs, poff = unpack(blob)
     work = hull_work(kin, shapes, n_round, hull_kin, poff.shape[0] - 1)
     t = nb.get_thread_id()
     for i in range(q.shape[0]):
         out[i] = config_hulls(q, i, kin, shapes, sp, n_round, hull_kin, shared_kin, gjoint, V, NB, NO, off, center,
                               radius, gpairs, poff, cdir[t], chint[t], margin, work, near[i])
+    return OK
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
@@ -234,9 +245,8 @@ def in_collision_meshes(checker, Q: np.ndarray) -> np.ndarray:
     tier = checker.exact_tier
     near = np.zeros((Q.shape[0], len(tier.geometry_pairs)), dtype=np.bool_)
     args = _fused_args(checker)
-    if Q.shape[0] <= SERIAL_MAX:
-        cast(Any, hulls_serial)(Q, *_serial_args(checker), MESH_MARGIN, np.empty(Q.shape[0], dtype=np.bool_), near)
-    else:
+    if not (Q.shape[0] <= SERIAL_MAX and hulls_serial(checker, Q, MESH_MARGIN, np.empty(Q.shape[0], dtype=np.bool_),
+                                                       near)):
         chunk = max(1, min(CHUNK, Q.shape[0] // (4 * nb.get_num_threads())))
         with nb.parallel_chunksize(1):
             cast(Any, hulls_near_batch)(Q, *args, MESH_MARGIN, near, chunk)
@@ -298,8 +308,7 @@ def in_collision_hulls(checker, Q: np.ndarray) -> np.ndarray:
     (:func:`hulls_in_collision_batch`, pairs in :func:`hulls_order`). ``Q (N, nq)`` float64
     C-contiguous, already validated."""
     out = np.empty(Q.shape[0], dtype=np.bool_)
-    if Q.shape[0] <= SERIAL_MAX:
-        cast(Any, hulls_serial)(Q, *_serial_args(checker), 0.0, out, _NO_NEAR[: Q.shape[0]])
+    if Q.shape[0] <= SERIAL_MAX and hulls_serial(checker, Q, 0.0, out, _NO_NEAR[: Q.shape[0]]):
         return out
     args = _fused_args(checker)
     chunk = max(1, min(CHUNK, Q.shape[0] // (4 * nb.get_num_threads())))
@@ -375,5 +384,5 @@ def flags_serial(q, kin, shapes, sp, n_round, cutoff, out):
 
 
 __all__ = ["HullWork", "config_flags", "config_hulls", "flags_batch", "flags_serial", "hull_work",
-           "hulls_in_collision_batch", "hulls_near_batch", "hulls_serial", "in_collision_hulls", "in_collision_meshes",
-           "same_kinematics"]
+           "hulls_in_collision_batch", "hulls_near_batch", "hulls_serial", "hulls_single", "in_collision_hulls",
+           "in_collision_meshes", "same_kinematics"]

@@ -20,7 +20,7 @@ full validation, which normalises or raises.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numba as nb
 import numpy as np
@@ -378,79 +378,6 @@ def packed_in_collision_paper(q, blob, validate, out):
     return OK
 
 
-_SIG_COLLIDE = nb.int64(nb.float64[::1], nb.float64[::1])
-_SIG_DISTANCES = nb.int64(nb.float64[::1], nb.float64[::1], nb.float64[::1])
-
-
-LARGE_PAIRS = 1000  # shape pairs from which a single call runs the batch kernel (a fresh scratch) instead
-
-
-def is_large(blob: np.ndarray) -> bool:
-    """Whether the packed plan has at least :data:`LARGE_PAIRS` shape pairs."""
-    ints = blob.view(np.int64)
-    meta = int(ints[2 * I_META]) // 8
-    return int(ints[meta + META_N_SHAPE_PAIRS]) >= LARGE_PAIRS
-
-
-def single_kernel(paper: bool, which: str, large: bool = False) -> Any:
-    """The single-call kernel ``which`` (``"in_collision"`` or ``"distances"``), compiled (or loaded from
-    the cache) for its one signature, float64 C-contiguous arrays, and then closed to other types: a
-    call with anything else (a list, another dtype or layout, a 2-D array) raises ``TypeError`` at
-    dispatch, before any work, which the callers turn into the full validation. That keeps every type
-    check out of the Python side of the hot path. Each kernel is compiled on its first request only,
-    so a process that only asks for distances never compiles the overlap tree, and the reverse.
-
-    ``large`` (:func:`is_large`): a function of the same contract that runs the batch kernel on the one
-    configuration, with its fresh scratch (:func:`_fresh_scratch`): about 1 µs more per call, and on a
-    model of thousands of shape pairs a configuration free on the shapes costs half (Talos's shipped
-    model, 6,702 pairs)."""
-    if large:
-        return _large_collide(paper) if which == "in_collision" else _large_distances()
-    kernel: Any
-    if which == "in_collision":
-        kernel, sig = (single_in_collision_paper if paper else single_in_collision), _SIG_COLLIDE
-    else:
-        kernel, sig = single_distances, _SIG_DISTANCES
-    if kernel not in _CLOSED:
-        kernel.compile(sig)
-        kernel.disable_compile()
-        _CLOSED.add(kernel)
-    return kernel
-
-
-def _one_configuration(q: Any) -> np.ndarray:
-    """``q`` as a (1, nq) view if it is a float64 C-contiguous 1-D array, else ``TypeError``."""
-    if type(q) is not np.ndarray or q.ndim != 1 or q.dtype != np.float64 or not q.flags.c_contiguous:
-        raise TypeError("one configuration: a float64 C-contiguous (nq,) array")
-    return q.reshape(1, -1)
-
-
-def _large_collide(paper: bool) -> Any:
-    many = packed_in_collision_paper if paper else packed_in_collision
-    hit = np.empty(1, dtype=np.bool_)
-
-    def collide(q: np.ndarray, blob: np.ndarray) -> int:
-        code = many(_one_configuration(q), blob, True, hit)
-        return int(code) if code else (HIT if hit[0] else FREE)
-
-    return collide
-
-
-def _large_distances() -> Any:
-    def distances_into(q: np.ndarray, blob: np.ndarray, out: np.ndarray) -> int:
-        return int(packed_distances(_one_configuration(q), blob, 0.0, False, True, out.reshape(1, -1)))
-
-    return distances_into
-
-
-def single_kernels(paper: bool) -> tuple[Any, Any]:
-    """``(in_collision, distances)``: both :func:`single_kernel` s."""
-    return single_kernel(paper, "in_collision"), single_kernel(paper, "distances")
-
-
-_CLOSED: set = set()  # the single-call kernels compiled for their one signature and closed
-
-
-__all__ = ["FREE", "HIT", "LARGE_PAIRS", "OK", "check_rows", "init_work", "is_large", "pack", "packed_distances",
-           "packed_in_collision", "packed_in_collision_paper", "single_distances", "single_in_collision",
-           "single_in_collision_paper", "single_kernel", "single_kernels", "work_size"]
+__all__ = ["FREE", "HIT", "OK", "check_rows", "init_work", "pack", "packed_distances", "packed_in_collision",
+           "packed_in_collision_paper", "single_distances", "single_in_collision", "single_in_collision_paper",
+           "work_size"]

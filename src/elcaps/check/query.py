@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..errors import InvalidValueError
-from . import packed
+from . import packed, single
 
 if TYPE_CHECKING:
     from .checker import Checker
@@ -57,16 +57,16 @@ class Query:
         self._many = packed.packed_in_collision_paper if paper else packed.packed_in_collision
         self.collide: Callable[[np.ndarray, np.ndarray], int] = self._first_collide
         """The compiled single-call kernel ``collide(q, blob)`` -> 0 free, 1 hit, > 1 ``q`` needs the
-        full validation (compiled on its first call: :func:`elcaps.check.packed.single_kernel`)."""
+        full validation (compiled on its first call: :func:`elcaps.check.single.single_kernel`)."""
         self.distances_into: Callable[[np.ndarray, np.ndarray, np.ndarray], int] = self._first_distances
         """The compiled single-call kernel ``distances_into(q, blob, out (P,))`` -> 0, or > 0 likewise."""
 
     def _first_collide(self, q: np.ndarray, blob: np.ndarray) -> int:
-        self.collide = packed.single_kernel(self._paper, "in_collision", packed.is_large(self.blob))
+        self.collide = single.single_kernel(self._paper, "in_collision", single.is_large(self.blob))
         return self.collide(q, blob)
 
     def _first_distances(self, q: np.ndarray, blob: np.ndarray, out: np.ndarray) -> int:
-        self.distances_into = packed.single_kernel(self._paper, "distances", packed.is_large(self.blob))
+        self.distances_into = single.single_kernel(self._paper, "distances", single.is_large(self.blob))
         return self.distances_into(q, blob, out)
 
     def distances(self, q: np.ndarray) -> np.ndarray:

@@ -19,7 +19,7 @@ import numpy as np
 from numba import types
 
 from .layout import KinArrays, ShapePairs, Shapes
-from .packed import _b1, _f1, _f2, _i1, _viewer
+from .packed import _f1, _i1, _seg_b, _seg_f2, _seg_i, _viewer, pack_segments
 
 _i2 = _viewer(types.int64, 2)
 
@@ -28,9 +28,7 @@ _i2 = _viewer(types.int64, 2)
  SP_PAIR, SP_STATIC, H_PARENT, H_CODE, H_IDX_Q, H_PLACEMENT, H_AXIS, GJOINT, VERTICES, NEIGHBORS, NEIGHBOR_OFFSETS,
  OFFSETS, CENTER, RADIUS, GPAIRS, POFF, META) = range(29)
 N_SEGMENTS = 29
-# META scalars
-M_N_ROUND, M_SHARED_KIN = 0, 1
-N_META = 2
+M_N_ROUND, M_SHARED_KIN = 0, 1  # the META segment's scalars
 
 
 def pack_hulls(kin: KinArrays, shapes: Shapes, sp: ShapePairs, n_round: int, hull_kin: KinArrays, shared_kin: bool,
@@ -40,35 +38,18 @@ def pack_hulls(kin: KinArrays, shapes: Shapes, sp: ShapePairs, n_round: int, hul
     between ``q`` and the warm start)."""
     values: list[Any] = [*kin, *shapes, *sp, *hull_kin, gjoint, V, NB, NO, off, center, radius, gpairs, poff,
                          [n_round, int(shared_kin)]]
-    header = np.zeros(2 * N_SEGMENTS, dtype=np.int64)
-    parts = [header.view(np.uint8)]
-    offset = header.nbytes
-    for k, value in enumerate(values):
-        a = np.asarray(value)
-        dtype = np.bool_ if a.dtype == np.bool_ else (np.float64 if a.dtype.kind == "f" else np.int64)
-        flat = np.ascontiguousarray(a.astype(dtype).reshape(-1))
-        raw = flat.view(np.uint8)
-        raw = np.concatenate([raw, np.zeros(-len(raw) % 8, dtype=np.uint8)])
-        header[2 * k], header[2 * k + 1] = offset, len(flat)
-        parts.append(raw)
-        offset += len(raw)
-    parts[0] = header.view(np.uint8)
-    return np.concatenate(parts).view(np.float64).copy()
+    return pack_segments([(v, _dtype(v)) for v in values])
 
 
-@nb.njit(cache=True, inline="always")
-def _rows(hdr, k, ncols):
-    return hdr[2 * k + 1] // ncols
-
-
-@nb.njit(cache=True, inline="always")
-def _i(blob, hdr, k):
-    return _i1(blob, hdr[2 * k], hdr[2 * k + 1], 0)
+def _dtype(value: Any) -> type:
+    kind = np.asarray(value).dtype.kind
+    return np.bool_ if kind == "b" else (np.float64 if kind == "f" else np.int64)
 
 
 @nb.njit(cache=True, inline="always")
 def _f(blob, hdr, k, ncols):
-    return _f2(blob, hdr[2 * k], _rows(hdr, k, ncols), ncols)
+    """Segment ``k`` as a C-contiguous ``(len / ncols, ncols)`` float64 view."""
+    return _seg_f2(blob, hdr, k, hdr[2 * k + 1] // ncols, ncols)
 
 
 @nb.njit(cache=True, inline="always")
@@ -76,23 +57,23 @@ def unpack(blob):
     """The fused pass's arguments as views of ``blob``: ``(kin, shapes, sp, n_round, hull_kin, shared_kin,
     gjoint, V, NB, NO, off, center, radius, gpairs, poff)``."""
     hdr = _i1(blob, 0, 2 * N_SEGMENTS, 0)
-    kin = KinArrays(_i(blob, hdr, K_PARENT), _i(blob, hdr, K_CODE), _i(blob, hdr, K_IDX_Q),
+    kin = KinArrays(_seg_i(blob, hdr, K_PARENT), _seg_i(blob, hdr, K_CODE), _seg_i(blob, hdr, K_IDX_Q),
                     _f(blob, hdr, K_PLACEMENT, 12), _f(blob, hdr, K_AXIS, 3))
     ns = hdr[2 * S_JOINT + 1]
-    shapes = Shapes(_i(blob, hdr, S_JOINT), _i(blob, hdr, S_KIND), _f2(blob, hdr[2 * S_LOCAL], ns, 16),
-                    _f2(blob, hdr[2 * S_SEGMENT], ns, hdr[2 * S_SEGMENT + 1] // max(ns, 1)),
-                    _b1(blob, hdr[2 * S_NEED_WORLD], hdr[2 * S_NEED_WORLD + 1], 0))
+    shapes = Shapes(_seg_i(blob, hdr, S_JOINT), _seg_i(blob, hdr, S_KIND), _seg_f2(blob, hdr, S_LOCAL, ns, 16),
+                    _seg_f2(blob, hdr, S_SEGMENT, ns, hdr[2 * S_SEGMENT + 1] // max(ns, 1)),
+                    _seg_b(blob, hdr, S_NEED_WORLD))
     nk = hdr[2 * SP_A + 1]
-    sp = ShapePairs(_i(blob, hdr, SP_A), _i(blob, hdr, SP_B), _i(blob, hdr, SP_PAIR),
-                    _f2(blob, hdr[2 * SP_STATIC], hdr[2 * SP_STATIC + 1] // max(nk, 1), nk))
-    hull_kin = KinArrays(_i(blob, hdr, H_PARENT), _i(blob, hdr, H_CODE), _i(blob, hdr, H_IDX_Q),
+    sp = ShapePairs(_seg_i(blob, hdr, SP_A), _seg_i(blob, hdr, SP_B), _seg_i(blob, hdr, SP_PAIR),
+                    _seg_f2(blob, hdr, SP_STATIC, hdr[2 * SP_STATIC + 1] // max(nk, 1), nk))
+    hull_kin = KinArrays(_seg_i(blob, hdr, H_PARENT), _seg_i(blob, hdr, H_CODE), _seg_i(blob, hdr, H_IDX_Q),
                          _f(blob, hdr, H_PLACEMENT, 12), _f(blob, hdr, H_AXIS, 3))
-    meta = _i(blob, hdr, META)
+    meta = _seg_i(blob, hdr, META)
     gpairs = _i2(blob, hdr[2 * GPAIRS], hdr[2 * GPAIRS + 1] // 2, 2)
-    return (kin, shapes, sp, meta[M_N_ROUND], hull_kin, meta[M_SHARED_KIN] != 0, _i(blob, hdr, GJOINT),
-            _f(blob, hdr, VERTICES, 3), _i(blob, hdr, NEIGHBORS), _i(blob, hdr, NEIGHBOR_OFFSETS),
-            _i(blob, hdr, OFFSETS), _f(blob, hdr, CENTER, 3), _f1(blob, hdr[2 * RADIUS], hdr[2 * RADIUS + 1], 0),
-            gpairs, _i(blob, hdr, POFF))
+    return (kin, shapes, sp, meta[M_N_ROUND], hull_kin, meta[M_SHARED_KIN] != 0, _seg_i(blob, hdr, GJOINT),
+            _f(blob, hdr, VERTICES, 3), _seg_i(blob, hdr, NEIGHBORS), _seg_i(blob, hdr, NEIGHBOR_OFFSETS),
+            _seg_i(blob, hdr, OFFSETS), _f(blob, hdr, CENTER, 3), _f1(blob, hdr[2 * RADIUS], hdr[2 * RADIUS + 1], 0),
+            gpairs, _seg_i(blob, hdr, POFF))
 
 
 __all__ = ["N_SEGMENTS", "pack_hulls", "unpack"]

@@ -91,12 +91,15 @@ def _fused_args(checker) -> tuple:
     return found
 
 
-def _hulls_blob(checker) -> np.ndarray:
-    """:func:`_fused_args` packed into one blob for :func:`hulls_single` (cached on the checker)."""
-    found = checker.__dict__.get("_hulls_blob")
+def single_args(checker) -> tuple:
+    """:func:`hulls_single`'s arguments after ``q``, up to the margin (cached on the checker): the fused
+    pass's data in one blob (:func:`elcaps.check.hulls_packed.pack_hulls`), the shapes' packed plan (for
+    the validation of ``q``) and the exact tier's warm start."""
+    found = checker.__dict__.get("_hulls_single_args")
     if found is None:
-        kin, shapes, sp, n_round, hull_kin, shared_kin, *hulls, _cdir, _chint = _fused_args(checker)
-        found = checker.__dict__["_hulls_blob"] = pack_hulls(kin, shapes, sp, n_round, hull_kin, shared_kin, *hulls)
+        kin, shapes, sp, n_round, hull_kin, shared_kin, *hulls, cdir, chint = _fused_args(checker)
+        blob = pack_hulls(kin, shapes, sp, n_round, hull_kin, shared_kin, *hulls)
+        found = checker.__dict__["_hulls_single_args"] = (blob, checker._packed(), cdir, chint)
     return found
 
 
@@ -104,8 +107,7 @@ def hulls_serial(checker, Q: np.ndarray, margin: float, out: np.ndarray, near: n
     """:func:`hulls_single` on the checker's blobs; False (nothing written) if ``Q`` needs the full
     validation."""
     single: Any = hulls_single
-    return single(Q, _hulls_blob(checker), checker._packed(), *checker.exact_tier._warm_args(), margin, out,
-                  near) == OK
+    return single(Q, *single_args(checker), margin, out, near) == OK
 
 
 SERIAL_MAX = CHUNK  # batches up to this size run on the calling thread (no thread launch)
@@ -201,7 +203,7 @@ def hulls_in_collision_batch(q, kin, shapes, sp, n_round, hull_kin, shared_kin, 
 def hulls_single(q, blob, shapes_blob, cdir, chint, margin, out, near):
     """:func:`hulls_in_collision_batch` (``near`` (N, 0)) or :func:`hulls_near_batch` (``near (N, GP)``,
     zeroed by the caller) on the calling thread, for single calls and small batches: no thread launch
-    (about 20 µs per call), and the fused pass's data as views of one blob (:func:`_hulls_blob`), so
+    (about 20 µs per call), and the fused pass's data as views of one blob (:func:`single_args`), so
     that numba's dispatch types seven arguments, not thirty-six. ``q (N, nq)`` is validated first
     against the shapes' packed plan (:func:`elcaps.check.packed.check_rows`): returns its code, and
     ``out (N,)`` is written only when it is :data:`~elcaps.check.packed.OK`."""
@@ -385,4 +387,4 @@ def flags_serial(q, kin, shapes, sp, n_round, cutoff, out):
 
 __all__ = ["HullWork", "config_flags", "config_hulls", "flags_batch", "flags_serial", "hull_work",
            "hulls_in_collision_batch", "hulls_near_batch", "hulls_serial", "hulls_single", "in_collision_hulls",
-           "in_collision_meshes", "same_kinematics"]
+           "in_collision_meshes", "same_kinematics", "single_args"]

@@ -154,9 +154,10 @@ def _compiled(blob, hdr, meta):
 
 
 @nb.njit(cache=True, inline="always")
-def _scratch_at(work, o, meta):
-    """The :class:`~elcaps.check.layout.Scratch` as views of ``work`` from byte offset ``o``: the layout
-    of :func:`elcaps.check.kernels._scratch`."""
+def _scratch(work, hdr, meta):
+    """The :class:`~elcaps.check.layout.Scratch` as views of the work segment of ``work`` (the blob):
+    the layout of :func:`elcaps.check.kernels._scratch`."""
+    o = hdr[2 * W_WORK]
     nj, ns = max(meta[META_N_JOINTS], 1), meta[META_N_SHAPES]
     ng, nbuf = max(meta[META_N_GATHER], ns, 3), meta[META_N_BUFFER]
     oMi = _f2(work, o, nj, 12)
@@ -170,12 +171,6 @@ def _scratch_at(work, o, meta):
     buf = _f1(work, o, nbuf, 0)
     o += 8 * nbuf
     return Scratch(oMi, world, seg, gather, buf, _f1(work, o, ns, 0))
-
-
-@nb.njit(cache=True, inline="always")
-def _scratch(work, hdr, meta):
-    """The scratch of the work segment of ``work`` (the blob, or a copy of it)."""
-    return _scratch_at(work, hdr[2 * W_WORK], meta)
 
 
 @nb.njit(cache=True, inline="always")
@@ -198,6 +193,23 @@ def work_size(n_joints: int, n_shapes: int, n_gather: int, n_buffer: int) -> int
     """Float64 elements of the work segment (the arrays of :func:`_scratch`)."""
     return (max(n_joints, 1) * 12 + n_shapes * PACKED_SIZE + SEG_SIZE * (n_shapes + K.ROW_PAD)
             + GATHER_SIZE * max(n_gather, n_shapes, 3) + n_buffer + n_shapes)
+
+
+def pack_segments(segments: list[tuple[object, type]]) -> np.ndarray:
+    """One float64 blob of ``(value, dtype)`` segments: a header ``hdr[2 k]`` (byte offset of segment
+    ``k``), ``hdr[2 k + 1]`` (its length in elements), then each segment flattened, 8-byte aligned."""
+    header = np.zeros(2 * len(segments), dtype=np.int64)
+    parts = [header.view(np.uint8)]
+    offset = header.nbytes
+    for k, (value, dtype) in enumerate(segments):
+        flat: np.ndarray = np.ascontiguousarray(np.asarray(value).astype(dtype).reshape(-1))
+        raw = flat.view(np.uint8)
+        raw = np.concatenate([raw, np.zeros(-len(raw) % 8, dtype=np.uint8)])  # 8-byte aligned segments
+        header[2 * k], header[2 * k + 1] = offset, len(flat)
+        parts.append(raw)
+        offset += len(raw)
+    parts[0] = header.view(np.uint8)
+    return np.concatenate(parts).view(np.float64).copy()
 
 
 def pack(checker: Checker) -> np.ndarray:
@@ -228,19 +240,7 @@ def pack(checker: Checker) -> np.ndarray:
         F_STATIC: (sp.static, np.float64), F_CSTATIC: (csp.static, np.float64),
         B_NEED_WORLD: (shapes.need_world, np.bool_), B_FIRST_JOINT: (first.joint, np.bool_),
         B_FIRST_SHAPE: (first.shape, np.bool_), W_WORK: (np.zeros(n_work), np.float64)}
-    header = np.zeros(2 * N_SEGMENTS, dtype=np.int64)
-    parts = [header.view(np.uint8)]
-    offset = header.nbytes
-    for k in range(N_SEGMENTS):
-        value, dtype = segments[k]
-        flat: np.ndarray = np.ascontiguousarray(np.asarray(value).astype(dtype).reshape(-1))
-        raw = flat.view(np.uint8)
-        raw = np.concatenate([raw, np.zeros(-len(raw) % 8, dtype=np.uint8)])  # 8-byte aligned segments
-        header[2 * k], header[2 * k + 1] = offset, len(flat)
-        parts.append(raw)
-        offset += len(raw)
-    parts[0] = header.view(np.uint8)
-    blob = np.concatenate(parts).view(np.float64).copy()
+    blob = pack_segments([segments[k] for k in range(N_SEGMENTS)])
     init_work(blob)
     return blob
 
@@ -378,6 +378,6 @@ def packed_in_collision_paper(q, blob, validate, out):
     return OK
 
 
-__all__ = ["FREE", "HIT", "OK", "check_rows", "init_work", "pack", "packed_distances", "packed_in_collision",
-           "packed_in_collision_paper", "single_distances", "single_in_collision", "single_in_collision_paper",
-           "work_size"]
+__all__ = ["FREE", "HIT", "OK", "check_rows", "init_work", "pack", "pack_segments", "packed_distances",
+           "packed_in_collision", "packed_in_collision_paper", "single_distances", "single_in_collision",
+           "single_in_collision_paper", "work_size"]

@@ -107,17 +107,14 @@ def general_path(*_args: object) -> int:
 
 def hulls_collide(checker: Checker, q: np.ndarray, _blob: np.ndarray) -> int:
     """``in_collision(q)`` of one configuration with ``exact="hulls"``: :func:`overlap.hulls_single` on the
-    checker's blobs (cached on it), ``q`` validated inside."""
+    checker's blobs (:func:`overlap.single_args`), ``q`` validated inside."""
     found = checker.__dict__.get("_hulls_call")
-    if found is None:
-        tier = checker.exact_tier
-        assert tier is not None
-        found = checker.__dict__["_hulls_call"] = (overlap._hulls_blob(checker), checker._packed(), *tier._warm_args(),
-                                                   np.empty(1, dtype=np.bool_), overlap._NO_NEAR[:1])
-    hblob, sblob, cdir, chint, hit, near = found
+    if found is None:  # the arguments, and the verdict's buffer, of this checker's calls
+        found = checker.__dict__["_hulls_call"] = (*overlap.single_args(checker), 0.0, np.empty(1, dtype=np.bool_),
+                                                   overlap._NO_NEAR[:1])
     kernel: Any = overlap.hulls_single
-    code = kernel(_one_configuration(q), hblob, sblob, cdir, chint, 0.0, hit, near)
-    return int(code) if code else (P.HIT if hit[0] else P.FREE)
+    code = kernel(_one_configuration(q), *found)
+    return int(code) if code else (P.HIT if found[-2][0] else P.FREE)
 
 
 __all__ = ["LARGE_PAIRS", "general_path", "hulls_collide", "is_large", "single_kernel", "single_kernels"]

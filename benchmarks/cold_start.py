@@ -5,6 +5,7 @@ Usage::
     python benchmarks/cold_start.py [--repeat N] [ROBOT ...]     # default: panda, N = 1
     python benchmarks/cold_start.py --demo [--repeat N] [ROBOT]  # ``elcaps demo`` (default: talos)
     python benchmarks/cold_start.py --warmup [ROBOT]             # ``elcaps warmup``, then the steps
+    python benchmarks/cold_start.py --wheel WHEEL [--demo] [ROBOT ...]   # a fresh install of WHEEL
 
 Each robot runs twice in a fresh Python process with the same throw-away cache directory
 (``NUMBA_CACHE_DIR``): the first run starts from an empty cache (cold, as after ``pip install``),
@@ -16,7 +17,11 @@ time is the figure a loaded machine distorts least), with the cold/warm ratio. W
 the best is printed. Nothing is reused from the caller's own cache. With ``--demo``, each of the
 two processes runs the whole ``elcaps demo`` (its output in a throw-away folder); wall time and
 the child's CPU time are printed. With ``--warmup``, the first process runs ``elcaps warmup``
-from an empty cache and the second the four steps after it.
+from an empty cache and the second the four steps after it. With ``--wheel WHEEL`` (a wheel from
+``pip wheel . --no-deps``), each cold run is a fresh install: the wheel unpacked into a new folder,
+first on ``PYTHONPATH``, ``NUMBA_CACHE_DIR`` unset, so numba reads the kernels the wheel ships in
+its ``__pycache__`` folders (setup.py, docs/cold_start.md) and nothing else; the warm run is a
+second process on the same folder.
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import zipfile
 
 HEADER = f"{'cold s':>9} {'warm s':>9} {'cold/warm':>10} {'cold CPU':>9} {'warm CPU':>9} {'cold/warm':>10}"
 STEPS = ("import", "load_robot", "fit", "Checker", "first distances", "first in_collision")
@@ -48,24 +54,41 @@ checker = step("Checker", lambda: elcaps.Checker(robot, body))
 q = robot.random_configurations(4, seed=0)
 step("first distances", lambda: checker.distances(q[0]))
 step("first in_collision", lambda: checker.in_collision(q[1]))
+times["file"] = elcaps.__file__
 print(json.dumps(times))
 """
 
 _CLI = "import sys; from elcaps.cli.main import main; sys.exit(main(sys.argv[1:]))"
 
 
-def run_once(robot: str, cache_dir: str) -> dict[str, tuple[float, float]]:
-    """(wall s, CPU s) per step of one fresh process using ``cache_dir`` as numba's cache."""
-    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
-    out = subprocess.run([sys.executable, "-c", _CHILD, robot], env=env, capture_output=True, text=True)
+def _env(cache_dir: str | None, site: str | None) -> dict[str, str]:
+    """The child's environment: numba's cache in ``cache_dir`` (None: the package's own
+    ``__pycache__`` folders) and, with ``site``, the package imported from that folder."""
+    env = dict(os.environ)
+    env.pop("NUMBA_CACHE_DIR", None)
+    if cache_dir is not None:
+        env["NUMBA_CACHE_DIR"] = cache_dir
+    if site is not None:
+        env["PYTHONPATH"] = os.pathsep.join([site, *filter(None, [os.environ.get("PYTHONPATH")])])
+    return env
+
+
+def run_once(robot: str, cache_dir: str | None, site: str | None = None) -> dict[str, tuple[float, float]]:
+    """(wall s, CPU s) per step of one fresh process (numba's cache and package as in :func:`_env`)."""
+    out = subprocess.run([sys.executable, "-c", _CHILD, robot], env=_env(cache_dir, site), capture_output=True,
+                         text=True)
     if out.returncode != 0:
         raise SystemExit(f"cold_start: the child process for {robot} failed:\n{out.stderr}")
-    return {k: tuple(v) for k, v in json.loads(out.stdout.strip().splitlines()[-1]).items()}
+    times = json.loads(out.stdout.strip().splitlines()[-1])
+    where = times.pop("file")
+    if site is not None and not where.startswith(site):
+        raise SystemExit(f"cold_start: the child imported elcaps from {where}, not from the unpacked wheel {site}")
+    return {k: tuple(v) for k, v in times.items()}
 
 
-def cli_once(args: list[str], cache_dir: str) -> tuple[float, float]:
+def cli_once(args: list[str], cache_dir: str | None, site: str | None = None) -> tuple[float, float]:
     """(wall s, CPU s of the child) of one fresh process running ``elcaps ARGS``."""
-    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
+    env = _env(cache_dir, site)
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
     out = subprocess.run([sys.executable, "-c", _CLI, *args], env=env, capture_output=True, text=True)
@@ -90,17 +113,28 @@ def _row(name: str, c: tuple[float, float], w: tuple[float, float]) -> str:
             f" {c[1]:>9.2f} {w[1]:>9.3f} {c[1] / max(w[1], 1e-9):>10.1f}")
 
 
-def steps(robot: str, repeat: int) -> None:
+def _unpacked(wheel: str, folder: str) -> str:
+    """``folder`` holding ``wheel``'s files as pip installs them (new file times), for ``PYTHONPATH``."""
+    with zipfile.ZipFile(wheel) as z:
+        z.extractall(folder)
+    return folder
+
+
+def steps(robot: str, repeat: int, wheel: str | None = None) -> None:
     """Print cold and warm wall / CPU time per step on ``robot`` (best of ``repeat``)."""
     colds, warms = [], []
     for i in range(repeat):
-        with tempfile.TemporaryDirectory(prefix="elcaps-cold-") as cache:
-            colds.append(run_once(robot, cache))
-            warms.append(run_once(robot, cache))
+        with tempfile.TemporaryDirectory(prefix="elcaps-cold-") as tmp:
+            site = _unpacked(wheel, tmp) if wheel else None
+            cache = None if wheel else tmp
+            colds.append(run_once(robot, cache, site))
+            warms.append(run_once(robot, cache, site))
         print(f"run {i + 1}/{repeat}: cold {json.dumps(colds[-1])}; warm {json.dumps(warms[-1])}", file=sys.stderr,
               flush=True)
     cold, warm = _best(colds), _best(warms)
-    print(f"\n{robot} (cold: empty numba cache; warm: second process, same cache; best of {repeat}; {_load()})")
+    what = (f"cold: fresh install of {os.path.basename(wheel)}, its shipped kernels only" if wheel
+            else "cold: empty numba cache")
+    print(f"\n{robot} ({what}; warm: second process, same cache; best of {repeat}; {_load()})")
     print(f"{'step':<20} {HEADER}")
     for name in STEPS:
         print(_row(name, cold[name], warm[name]))
@@ -113,19 +147,22 @@ def steps(robot: str, repeat: int) -> None:
     print(_row("total", tc, tw))
 
 
-def demo(robot: str, repeat: int) -> None:
+def demo(robot: str, repeat: int, wheel: str | None = None) -> None:
     """Print the cold and warm wall / CPU time of ``elcaps demo`` on ``robot`` (best of ``repeat``)."""
     colds, warms = [], []
     for _ in range(repeat):
-        with tempfile.TemporaryDirectory(prefix="elcaps-cold-") as cache, \
+        with tempfile.TemporaryDirectory(prefix="elcaps-cold-") as tmp, \
                 tempfile.TemporaryDirectory(prefix="elcaps-demo-") as out:
-            colds.append(cli_once(["demo", "--robot", robot, "--out", os.path.join(out, "cold")], cache))
-            warms.append(cli_once(["demo", "--robot", robot, "--out", os.path.join(out, "warm")], cache))
+            site = _unpacked(wheel, tmp) if wheel else None
+            cache = None if wheel else tmp
+            colds.append(cli_once(["demo", "--robot", robot, "--out", os.path.join(out, "cold")], cache, site))
+            warms.append(cli_once(["demo", "--robot", robot, "--out", os.path.join(out, "warm")], cache, site))
         print(f"run {len(colds)}/{repeat}: cold {colds[-1]}, warm {warms[-1]} (wall s, CPU s)", file=sys.stderr,
               flush=True)
     cold = (min(c[0] for c in colds), min(c[1] for c in colds))
     warm = (min(w[0] for w in warms), min(w[1] for w in warms))
-    print(f"\nelcaps demo --robot {robot} (process wall time and CPU time; best of {repeat}; {_load()})")
+    what = f"cold: fresh install of {os.path.basename(wheel)}" if wheel else "cold: empty numba cache"
+    print(f"\nelcaps demo --robot {robot} ({what}; process wall time and CPU time; best of {repeat}; {_load()})")
     print(f"{'':<20} {HEADER}")
     print(_row("elcaps demo", cold, warm))
 
@@ -149,14 +186,19 @@ def main(argv: list[str] | None = None) -> None:
         i = args.index("--repeat")
         repeat = int(args[i + 1])
         del args[i:i + 2]
+    wheel = None
+    if "--wheel" in args:
+        i = args.index("--wheel")
+        wheel = os.path.abspath(args[i + 1])
+        del args[i:i + 2]
     if args[:1] == ["--demo"]:
-        demo(args[1] if len(args) > 1 else "talos", repeat)
+        demo(args[1] if len(args) > 1 else "talos", repeat, wheel)
         return
     if args[:1] == ["--warmup"]:
         after_warmup(args[1] if len(args) > 1 else "panda")
         return
     for robot in args or ["panda"]:
-        steps(robot, repeat)
+        steps(robot, repeat, wheel)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,93 @@
+"""Compiled kernels shipped in the wheel: fill the package's own numba cache at build time.
+
+``pip install .`` builds a wheel; its build step (``setup.py``) runs :func:`build` on the staged
+package (``build/lib``) in a fresh process. :func:`build` runs ``elcaps warmup`` there, so numba
+writes every kernel's compiled code into the ``__pycache__`` folders beside the staged modules,
+then :func:`prune` drops what does not belong to the sources being shipped. The wheel carries
+those folders, so the installed package finds its kernels in numba's cache on the first call.
+
+This works because numba (from 0.68 on) stamps a cache index with the SHA-256 of its source file, not
+the file's time: the installed copy of a module has the same bytes, hence the same stamp, as the
+staged one it was compiled from. An entry is also keyed by the numba version, the Python
+bytecode and the CPU (name and features); where any of those differ (a wheel copied to another
+machine, another numba), numba ignores the entry and compiles as before. See docs/cold_start.md.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import pickle
+import sys
+from pathlib import Path
+
+
+def _index_entries(index: Path) -> tuple[bytes | None, set[str]] | None:
+    """(source stamp, data file names) of one numba index file, or None if unreadable."""
+    try:
+        with open(index, "rb") as f:
+            pickle.load(f)  # numba's version
+            stamp, overloads = pickle.loads(f.read())
+    except Exception:  # a torn or foreign index is pruned, never trusted
+        return None
+    return stamp, set(overloads.values())
+
+
+def _source_of(index: Path) -> Path:
+    """The module an index belongs to: ``pkg/__pycache__/MOD.qualname-LINE.pyXY.nbi`` -> ``pkg/MOD.py``."""
+    return index.parent.parent / (index.name.split(".", 1)[0] + ".py")
+
+
+def prune(root: Path) -> dict[str, int]:
+    """Remove stale numba cache files under ``root``; return counts of what is kept and removed.
+
+    An index is stale when its stamp is not the SHA-256 of its module as it is now; a data file
+    (``.nbc``) is stale when no fresh index names it. Python's own ``.pyc`` files are removed too:
+    they are keyed by file time, so an installed copy recompiles them anyway.
+    """
+    kept = removed = 0
+    for cache in root.rglob("__pycache__"):
+        referenced: set[str] = set()
+        for index in cache.glob("*.nbi"):
+            entry = _index_entries(index)
+            source = _source_of(index)
+            fresh = (entry is not None and source.is_file()
+                     and entry[0] == hashlib.sha256(source.read_bytes()).digest())
+            if fresh and entry is not None:
+                referenced |= entry[1]
+                kept += 1
+            else:
+                index.unlink()
+                removed += 1
+        for path in [*cache.glob("*.nbc"), *cache.glob("*.pyc")]:
+            if path.suffix == ".nbc" and path.name in referenced:
+                kept += 1
+            else:
+                path.unlink()
+                removed += 1
+    return {"kept": kept, "removed": removed}
+
+
+def build(root: str | os.PathLike[str]) -> int:
+    """Compile every kernel into the numba cache of the ``elcaps`` package staged under ``root``.
+
+    Runs in its own process with ``root`` first on ``sys.path`` and ``NUMBA_CACHE_DIR`` unset (the
+    build step arranges both). Returns the exit status: 0, or 1 after one line on stderr.
+    """
+    root = Path(root).resolve()
+    import elcaps
+
+    if Path(elcaps.__file__).resolve().parent != root / "elcaps":
+        print(f"elcaps build: the staged package is not the one imported ({elcaps.__file__})", file=sys.stderr)
+        return 1
+    from ..cli.warmup import warmup
+
+    out = warmup("panda", say=lambda text: print(f"elcaps build: {text}", flush=True))
+    counts = prune(root)
+    print(f"elcaps build: {out['compiled']} kernel signatures compiled into the wheel's cache "
+          f"({counts['kept']} files kept, {counts['removed']} stale removed)", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(build(sys.argv[1]))

@@ -1,0 +1,88 @@
+"""The wheel ships compiled kernels (setup.py, elcaps.tools.kernel_cache, docs/cold_start.md).
+
+Checked here without building a wheel (which compiles every kernel, minutes): that the build's
+requirements name the runtime dependencies, that numba finds a cache written beside a module
+again after the module's files are copied with new file times (what installing a wheel does),
+and that pruning keeps exactly the entries of the sources as they are.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numba
+import pytest
+import tomllib
+
+from elcaps.tools.kernel_cache import prune
+
+ROOT = Path(__file__).resolve().parents[1]
+
+MODULE = textwrap.dedent("""
+    import numba
+
+    @numba.njit(cache=True)
+    def twice(x):
+        return 2.0 * x
+
+    if __name__ == "__main__":
+        twice(1.5)
+        print(sum(twice._cache_hits.values()), sum(twice._cache_misses.values()))
+""")
+
+
+def _names(requirements: list[str]) -> set[str]:
+    return {re.split(r"[<>=!~;\[ ]", r, maxsplit=1)[0].lower() for r in requirements}
+
+
+def test_the_build_requires_every_runtime_dependency() -> None:
+    meta = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    build = _names(meta["build-system"]["requires"])
+    runtime = _names(meta["project"]["dependencies"])
+    assert runtime <= build, f"setup.py runs elcaps warmup at build time; add {sorted(runtime - build)}"
+    assert build - runtime == {"setuptools", "wheel"}
+
+
+def _run(folder: Path) -> tuple[int, int]:
+    """(cache hits, misses) of one fresh process calling the kernel in ``folder/mod.py``."""
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    out = subprocess.run([sys.executable, str(folder / "mod.py")], env=env, capture_output=True, text=True,
+                         check=True)
+    hits, misses = out.stdout.split()
+    return int(hits), int(misses)
+
+
+@pytest.mark.skipif(tuple(int(v) for v in numba.__version__.split(".")[:2]) < (0, 68),
+                    reason="numba < 0.68 stamps its cache with file times: a shipped cache does not apply")
+def test_a_cache_built_beside_a_module_survives_copying_it(tmp_path: Path) -> None:
+    built, installed = tmp_path / "built", tmp_path / "installed"
+    built.mkdir()
+    (built / "mod.py").write_text(MODULE)
+    assert _run(built) == (0, 1)  # compiled into built/__pycache__
+    assert prune(built)["removed"] == 0  # no .pyc: the module ran as a script
+    installed.mkdir()
+    shutil.copy(built / "mod.py", installed / "mod.py")  # new file time, same bytes
+    shutil.copytree(built / "__pycache__", installed / "__pycache__")
+    os.utime(installed / "mod.py", (1e9, 1e9))
+    assert _run(installed) == (1, 0), "numba did not load the copied cache"
+
+
+def test_prune_keeps_the_fresh_entries_and_removes_the_stale(tmp_path: Path) -> None:
+    (tmp_path / "mod.py").write_text(MODULE)
+    _run(tmp_path)
+    cache = tmp_path / "__pycache__"
+    (cache / "mod.cpython-311.pyc").write_bytes(b"stale")
+    (cache / "mod.gone-3.py311.nbi").write_bytes(b"torn")
+    (cache / "mod.twice-4.py311.99.nbc").write_bytes(b"orphan")
+    kept = sorted(p.name for p in cache.iterdir() if p.name.startswith("mod.twice") and "99" not in p.name)
+    assert prune(tmp_path) == {"kept": len(kept), "removed": 3}
+    assert sorted(p.name for p in cache.iterdir()) == kept
+    (tmp_path / "mod.py").write_text(MODULE + "\n# edited\n")  # the entries no longer belong to the source
+    assert prune(tmp_path) == {"kept": 0, "removed": len(kept)}
+    assert not any(cache.iterdir())

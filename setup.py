@@ -2,7 +2,7 @@
 
 Everything else about the package is declared in pyproject.toml. This file only extends
 setuptools' ``build_py``: after the modules are staged in ``build/lib``, a fresh process runs
-``elcaps.tools.kernel_cache`` on them, which compiles every kernel (``elcaps warmup``) into the
+``elcaps.cli.kernel_cache`` on them, which compiles every kernel (``elcaps warmup``) into the
 ``__pycache__`` folders beside the staged modules; the wheel carries them, so an installed
 elcaps answers its first call without compiling. Editable installs are left alone (a working
 tree fills its own cache), and ``ELCAPS_PRECOMPILE=0`` skips the step. If the step fails, the
@@ -31,7 +31,7 @@ class BuildPyWithKernels(build_py):
         print("elcaps build: compiling the kernels into the wheel (a few minutes; ELCAPS_PRECOMPILE=0 skips)",
               flush=True)
         t = time.perf_counter()
-        done = subprocess.run([sys.executable, "-m", "elcaps.tools.kernel_cache", root], env=env, check=False)
+        done = subprocess.run([sys.executable, "-m", "elcaps.cli.kernel_cache", root], env=env, check=False)
         if done.returncode != 0:
             print(f"elcaps build: warning: compiling the kernels failed (exit status {done.returncode}); the wheel "
                   "has no compiled kernels and numba compiles them on first use", file=sys.stderr, flush=True)

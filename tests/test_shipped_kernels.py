@@ -1,4 +1,4 @@
-"""The wheel ships compiled kernels (setup.py, elcaps.tools.kernel_cache, docs/cold_start.md).
+"""The wheel ships compiled kernels (setup.py, elcaps.cli.kernel_cache, docs/cold_start.md).
 
 Checked here without building a wheel (which compiles every kernel, minutes): that the build's
 requirements name the runtime dependencies, that numba finds a cache written beside a module
@@ -20,7 +20,7 @@ import numba
 import pytest
 import tomllib
 
-from elcaps.tools.kernel_cache import prune
+from elcaps.cli.kernel_cache import prune
 
 ROOT = Path(__file__).resolve().parents[1]
 

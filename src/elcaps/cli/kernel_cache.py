@@ -80,7 +80,7 @@ def build(root: str | os.PathLike[str]) -> int:
     if Path(elcaps.__file__).resolve().parent != root / "elcaps":
         print(f"elcaps build: the staged package is not the one imported ({elcaps.__file__})", file=sys.stderr)
         return 1
-    from ..cli.warmup import warmup
+    from .warmup import warmup
 
     out = warmup("panda", say=lambda text: print(f"elcaps build: {text}", flush=True))
     counts = prune(root)

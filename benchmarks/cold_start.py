@@ -66,8 +66,9 @@ def _env(cache_dir: str | None, site: str | None) -> dict[str, str]:
     ``__pycache__`` folders) and, with ``site``, the package imported from that folder."""
     env = dict(os.environ)
     env.pop("NUMBA_CACHE_DIR", None)
-    if cache_dir is not None:
+    if cache_dir is not None:  # an empty cache: nothing copied from the package's shipped kernels
         env["NUMBA_CACHE_DIR"] = cache_dir
+        env["ELCAPS_SHIPPED_KERNELS"] = "0"
     if site is not None:
         env["PYTHONPATH"] = os.pathsep.join([site, *filter(None, [os.environ.get("PYTHONPATH")])])
     return env

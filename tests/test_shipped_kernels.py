@@ -20,6 +20,7 @@ import numba
 import pytest
 import tomllib
 
+from elcaps._shipped_kernels import seed
 from elcaps.cli.kernel_cache import prune
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -49,9 +50,9 @@ def test_the_build_requires_every_runtime_dependency() -> None:
     assert build - runtime == {"setuptools", "wheel"}
 
 
-def _run(folder: Path) -> tuple[int, int]:
+def _run(folder: Path, **env_vars: str) -> tuple[int, int]:
     """(cache hits, misses) of one fresh process calling the kernel in ``folder/mod.py``."""
-    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"} | env_vars
     out = subprocess.run([sys.executable, str(folder / "mod.py")], env=env, capture_output=True, text=True,
                          check=True)
     hits, misses = out.stdout.split()
@@ -86,3 +87,27 @@ def test_prune_keeps_the_fresh_entries_and_removes_the_stale(tmp_path: Path) -> 
     (tmp_path / "mod.py").write_text(MODULE + "\n# edited\n")  # the entries no longer belong to the source
     assert prune(tmp_path) == {"kept": 0, "removed": len(kept)}
     assert not any(cache.iterdir())
+
+
+def _seed(root: Path, **env_vars: str) -> int:
+    """``seed(root)`` in a fresh process (numba reads ``NUMBA_CACHE_DIR`` at import)."""
+    env = dict(os.environ) | env_vars
+    code = f"from pathlib import Path; from elcaps._shipped_kernels import seed; print(seed(Path({str(root)!r})))"
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    return int(out.stdout.split()[-1])
+
+
+@pytest.mark.skipif(tuple(int(v) for v in numba.__version__.split(".")[:2]) < (0, 68),
+                    reason="numba < 0.68 stamps its cache with file times: a shipped cache does not apply")
+def test_shipped_kernels_seed_a_cache_folder_set_elsewhere(tmp_path: Path) -> None:
+    package, elsewhere = tmp_path / "pkg", tmp_path / "numba-cache"
+    package.mkdir()
+    (package / "mod.py").write_text(MODULE)
+    _run(package)  # the "wheel": compiled into pkg/__pycache__
+    assert _run(package, NUMBA_CACHE_DIR=str(elsewhere), ELCAPS_SHIPPED_KERNELS="0") == (0, 1)  # not seen there
+    shutil.rmtree(elsewhere)
+    assert _seed(package, NUMBA_CACHE_DIR=str(elsewhere), ELCAPS_SHIPPED_KERNELS="0") == 0
+    assert _seed(package, NUMBA_CACHE_DIR=str(elsewhere)) == 2  # one data file, then the index
+    assert _seed(package, NUMBA_CACHE_DIR=str(elsewhere)) == 0  # already there
+    assert _run(package, NUMBA_CACHE_DIR=str(elsewhere)) == (1, 0), "numba did not load the seeded cache"
+    assert seed(package) == 0  # this process caches in the package's folder (no NUMBA_CACHE_DIR): nothing to do

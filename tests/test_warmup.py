@@ -16,7 +16,7 @@ _CLI = "import sys; from elcaps.cli.main import main; sys.exit(main(sys.argv[1:]
 
 
 def _warmup(cache, robot: str, cwd) -> dict:
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), ELCAPS_SHIPPED_KERNELS="0")  # an empty cache
     proc = subprocess.run([sys.executable, "-c", _CLI, "warmup", "--robot", robot, "--json"], env=env, cwd=cwd,
                           capture_output=True, text=True, timeout=3000)
     assert proc.returncode == 0, proc.stderr
@@ -69,7 +69,8 @@ def test_first_run_is_told_from_the_cache(tmp_path):
 
     code = ("from elcaps.cli.first_run import kernels_cached, first_run_note; "
             "print(kernels_cached()); print(first_run_note())")
-    out = subprocess.run([sys.executable, "-c", code], env=dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path)),
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path), ELCAPS_SHIPPED_KERNELS="0")  # an empty cache
+    out = subprocess.run([sys.executable, "-c", code], env=env,
                          capture_output=True, text=True, check=True).stdout.splitlines()
     assert out[0] == "False"
     assert str(tmp_path) in out[1] and "elcaps warmup" in out[1]

@@ -23,6 +23,7 @@ checks in :mod:`elcaps.check.motion`, the exact tier in :mod:`elcaps.check.exact
 from importlib.metadata import PackageNotFoundError
 from importlib.metadata import version as _version
 
+from ._shipped_kernels import seed as _seed_kernels
 from .body import BodyModel, LinkShape
 from .check.checker import Checker
 from .collision_matrix import PairMatrix, generate_pairs
@@ -45,6 +46,8 @@ from .robot import KNOWN_ROBOTS, Robot, load_robot
 from .robot.srdf import read_disabled_pairs, write_srdf
 from .robot.structure import default_pairs
 from .validation.validate import ValidationResult, validate
+
+_seed_kernels()  # the wheel's compiled kernels, where numba caches elsewhere (read at the first call)
 
 try:
     __version__ = _version("elcaps")  # written once, in pyproject.toml

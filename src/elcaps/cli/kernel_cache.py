@@ -10,27 +10,19 @@ This works because numba (from 0.68 on) stamps a cache index with the SHA-256 of
 the file's time: the installed copy of a module has the same bytes, hence the same stamp, as the
 staged one it was compiled from. An entry is also keyed by the numba version, the Python
 bytecode and the CPU (name and features); where any of those differ (a wheel copied to another
-machine, another numba), numba ignores the entry and compiles as before. See docs/cold_start.md.
+machine, another numba), numba ignores the entry and compiles as before. Where numba caches in
+another folder (``NUMBA_CACHE_DIR``, a read-only install), ``elcaps._shipped_kernels.seed`` copies
+the entries there at import. See docs/cold_start.md.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
-import pickle
 import sys
 from pathlib import Path
 
-
-def _index_entries(index: Path) -> tuple[bytes | None, set[str]] | None:
-    """(source stamp, data file names) of one numba index file, or None if unreadable."""
-    try:
-        with open(index, "rb") as f:
-            pickle.load(f)  # numba's version
-            stamp, overloads = pickle.loads(f.read())
-    except Exception:  # a torn or foreign index is pruned, never trusted
-        return None
-    return stamp, set(overloads.values())
+from .._shipped_kernels import read_index
 
 
 def _source_of(index: Path) -> Path:
@@ -49,12 +41,12 @@ def prune(root: Path) -> dict[str, int]:
     for cache in root.rglob("__pycache__"):
         referenced: set[str] = set()
         for index in cache.glob("*.nbi"):
-            entry = _index_entries(index)
+            entry = read_index(index)
             source = _source_of(index)
             fresh = (entry is not None and source.is_file()
-                     and entry[0] == hashlib.sha256(source.read_bytes()).digest())
+                     and entry[1] == hashlib.sha256(source.read_bytes()).digest())
             if fresh and entry is not None:
-                referenced |= entry[1]
+                referenced |= set(entry[2].values())
                 kept += 1
             else:
                 index.unlink()

@@ -21,7 +21,7 @@ import pytest
 import tomllib
 
 from elcaps._shipped_kernels import seed
-from elcaps.cli.kernel_cache import prune
+from elcaps.cli.kernel_cache import prune, sources_digest, wipe
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -111,3 +111,21 @@ def test_shipped_kernels_seed_a_cache_folder_set_elsewhere(tmp_path: Path) -> No
     assert _seed(package, NUMBA_CACHE_DIR=str(elsewhere)) == 0  # already there
     assert _run(package, NUMBA_CACHE_DIR=str(elsewhere)) == (1, 0), "numba did not load the seeded cache"
     assert seed(package) == 0  # this process caches in the package's folder (no NUMBA_CACHE_DIR): nothing to do
+
+
+def test_an_edited_module_anywhere_makes_the_build_start_from_no_cache(tmp_path: Path) -> None:
+    """A caller's cached code inlines its callees: the build keys the whole cache on every module."""
+    package = tmp_path / "elcaps"
+    (package / "sub").mkdir(parents=True)
+    (package / "a.py").write_text("x = 1\n")
+    (package / "sub" / "b.py").write_text("y = 2\n")
+    before = sources_digest(package)
+    assert sources_digest(package) == before
+    (package / "sub" / "b.py").write_text("y = 3\n")
+    assert sources_digest(package) != before
+    cache = package / "sub" / "__pycache__"
+    cache.mkdir()
+    for name in ("b.f-1.py311.nbi", "b.f-1.py311.1.nbc", "b.cpython-311.pyc"):
+        (cache / name).write_bytes(b"x")
+    assert wipe(tmp_path) == 2
+    assert [p.name for p in cache.iterdir()] == ["b.cpython-311.pyc"]

@@ -60,11 +60,33 @@ def prune(root: Path) -> dict[str, int]:
     return {"kept": kept, "removed": removed}
 
 
+SOURCES_STAMP = "elcaps-kernel-sources.sha256"  # beside the staged tree (build/), never in the wheel
+
+
+def sources_digest(package: Path) -> str:
+    """SHA-256 over every module of ``package`` (paths and bytes): what one set of kernels was built from."""
+    h = hashlib.sha256()
+    for path in sorted(package.rglob("*.py")):
+        h.update(str(path.relative_to(package)).encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def wipe(root: Path) -> int:
+    """Remove every numba cache file under ``root``; return how many."""
+    paths = [p for cache in root.rglob("__pycache__") for p in [*cache.glob("*.nbi"), *cache.glob("*.nbc")]]
+    for path in paths:
+        path.unlink()
+    return len(paths)
+
+
 def build(root: str | os.PathLike[str]) -> int:
     """Compile every kernel into the numba cache of the ``elcaps`` package staged under ``root``.
 
     Runs in its own process with ``root`` first on ``sys.path`` and ``NUMBA_CACHE_DIR`` unset (the
-    build step arranges both). Returns the exit status: 0, or 1 after one line on stderr.
+    build step arranges both). A staged tree whose sources differ in any module from the last build
+    starts from no cache at all: numba keys a kernel by its own file only, and its cached code has
+    its callees inlined, so an edit of a callee alone would ship stale code. Returns the exit
+    status: 0, or 1 after one line on stderr.
     """
     root = Path(root).resolve()
     import elcaps
@@ -74,7 +96,11 @@ def build(root: str | os.PathLike[str]) -> int:
         return 1
     from .warmup import warmup
 
+    stamp, digest = root.parent / SOURCES_STAMP, sources_digest(root / "elcaps")
+    if not stamp.is_file() or stamp.read_text() != digest:
+        wipe(root)  # a kernel's cached code inlines its callees, whose edits numba does not see
     out = warmup("panda", say=lambda text: print(f"elcaps build: {text}", flush=True))
+    stamp.write_text(digest)
     counts = prune(root)
     print(f"elcaps build: {out['compiled']} kernel signatures compiled into the wheel's cache "
           f"({counts['kept']} files kept, {counts['removed']} stale removed)", flush=True)

@@ -92,12 +92,13 @@ def _steps(robot_name: str) -> list[tuple[str, Callable[[dict[str, Any]], None]]
             checker.distances(batch, cutoff=0.01)
             checker.in_collision(batch)
             checker.min_distance(batch)
+            checker.colliding_pairs(batch)
+        checker.distance_jacobian(q[0])
         if exact is None:
             query = checker.query()
             query.distances(q[0])
             query.in_collision(q[0])
             query.min_distance(q[0])
-            checker.distance_jacobian(q[0])
             checker.motion_free(q[0], q[1], max_step=0.05)
 
     def checker_auto(s: dict[str, Any]) -> None:
@@ -120,7 +121,8 @@ def _steps(robot_name: str) -> list[tuple[str, Callable[[dict[str, Any]], None]]
         return lambda s: checks(s, s["body"], exact=mode)
 
     return [(f"load {robot_name}", load), ("fit (auto: every shape kind)", fit_auto),
-            ("Checker: distances, in_collision, min_distance, query, jacobian, motion", checker_auto),
+            ("Checker: distances, in_collision, min_distance, colliding_pairs, query, jacobian, motion",
+             checker_auto),
             ("Checker on each shape kind (" + ", ".join(SHAPE_KINDS) + ")", checker_kinds),
             ("Checker(method='paper')", checker_paper),
             ("exact tier on hulls", exact_tier("hulls")), ("exact tier on meshes", exact_tier("meshes"))]

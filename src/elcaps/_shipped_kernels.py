@@ -90,14 +90,21 @@ def _write_index(path: Path, version: str, stamp: Any, overloads: dict[Any, str]
         raise
 
 
-def _seed_index(index: Path, target: Path) -> int:
-    """Bring one shipped index and its data files into ``target``; return the files written.
+def source_of(index: Path) -> Path:
+    """The module of an index in a package's own cache: ``pkg/__pycache__/MOD.qualname-LINE.pyXY.nbi`` ->
+    ``pkg/MOD.py``."""
+    return index.parent.parent / (index.name.split(".", 1)[0] + ".py")
 
-    A target index for the same sources and numba keeps its entries and gains the shipped ones
-    it lacks (their data files renamed past its own); any other target index is replaced.
+
+def merge_index(index: Path, target: Path, source: Path) -> int:
+    """Bring one numba index (of module ``source``) and its data files into folder ``target``;
+    return the files written.
+
+    A target index for the same sources and numba keeps its entries and gains the ones it lacks
+    (their data files renamed past its own); any other target index is replaced. An index whose
+    stamp is not ``source``'s SHA-256 is of no use and is skipped.
     """
     ours = read_index(index)
-    source = index.parent.parent / (index.name.split(".", 1)[0] + ".py")  # MOD.qualname-LINE.pyXY.nbi
     if ours is None or not source.is_file() or ours[1] != hashlib.sha256(source.read_bytes()).digest():
         return 0  # written for other sources (or by a numba that stamps by file time): of no use
     version, stamp, shipped = ours
@@ -152,7 +159,7 @@ def seed(root: Path = PACKAGE) -> int:
             if marker.is_file() and marker.read_text() == mark:
                 continue  # this folder was seeded from these very files
             for index in indexes:
-                written += _seed_index(index, target)
+                written += merge_index(index, target, source_of(index))
             marker.write_text(mark)
     except Exception:  # a cache that cannot be seeded compiles, as without a shipped cache
         return written

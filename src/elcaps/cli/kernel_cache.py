@@ -3,7 +3,11 @@
 ``pip install .`` builds a wheel; its build step (``setup.py``) runs :func:`build` on the staged
 package (``build/lib``) in a fresh process. :func:`build` runs ``elcaps warmup`` there, so numba
 writes every kernel's compiled code into the ``__pycache__`` folders beside the staged modules,
-then :func:`prune` drops what does not belong to the sources being shipped. The wheel carries
+then :func:`prune` drops what does not belong to the sources being shipped. Numba compiles on one
+core, so on a machine with more the two halves of the warmup (``warmup.PARTS``) first run at once,
+each in a process with a cache folder of its own (:func:`run_parts`), and are merged into the
+staged folders (:func:`merge_parts`); the whole warmup then runs on the result, loading what the
+halves compiled and compiling what they missed. ``ELCAPS_BUILD_JOBS=1`` runs it on one core. The wheel carries
 those folders, so the installed package finds its kernels in numba's cache on the first call.
 
 This works because numba (from 0.68 on) stamps a cache index with the SHA-256 of its source file, not
@@ -19,15 +23,12 @@ from __future__ import annotations
 
 import hashlib
 import os
+import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
-from .._shipped_kernels import read_index
-
-
-def _source_of(index: Path) -> Path:
-    """The module an index belongs to: ``pkg/__pycache__/MOD.qualname-LINE.pyXY.nbi`` -> ``pkg/MOD.py``."""
-    return index.parent.parent / (index.name.split(".", 1)[0] + ".py")
+from .._shipped_kernels import merge_index, read_index, source_of
 
 
 def prune(root: Path) -> dict[str, int]:
@@ -42,7 +43,7 @@ def prune(root: Path) -> dict[str, int]:
         referenced: set[str] = set()
         for index in cache.glob("*.nbi"):
             entry = read_index(index)
-            source = _source_of(index)
+            source = source_of(index)
             fresh = (entry is not None and source.is_file()
                      and entry[1] == hashlib.sha256(source.read_bytes()).digest())
             if fresh and entry is not None:
@@ -79,6 +80,43 @@ def wipe(root: Path) -> int:
     return len(paths)
 
 
+def _packages(root: Path) -> list[Path]:
+    """The folders of ``root/elcaps`` that hold modules (the robot data left out)."""
+    return sorted({p.parent for p in (root / "elcaps").rglob("*.py") if "robot_data" not in p.parts})
+
+
+def run_parts(root: Path, caches: Path) -> list[int]:
+    """Run the halves of the warmup (``warmup.PARTS``) at once, each in a process of its own with its
+    own cache folder ``caches/part<N>`` (no two processes write one index); their exit statuses."""
+    from .warmup import PARTS
+
+    procs = [subprocess.Popen([sys.executable, "-m", "elcaps.cli.kernel_cache", "--part", str(part), str(root)],
+                              env=dict(os.environ, NUMBA_CACHE_DIR=str(caches / f"part{part}")))
+             for part in range(len(PARTS))]
+    return [p.wait() for p in procs]
+
+
+def merge_parts(root: Path, caches: Path) -> int:
+    """Merge the part caches under ``caches`` into the ``__pycache__`` folders of the staged
+    modules (:func:`elcaps._shipped_kernels.merge_index`); the files written."""
+    from numba.core import caching
+
+    subpath = getattr(caching, "_CacheLocator").get_suitable_cache_subpath  # noqa: B009 - numba's own naming
+    written = 0
+    for package in _packages(root):
+        folders = [part / subpath(str(package / "x.py")) for part in sorted(caches.iterdir())]
+        for folder in (f for f in folders if f.is_dir()):
+            target = package / "__pycache__"
+            target.mkdir(exist_ok=True)
+            for index in sorted(folder.glob("*.nbi")):
+                written += merge_index(index, target, package / (index.name.split(".", 1)[0] + ".py"))
+    return written
+
+
+def _say(text: str) -> None:
+    print(f"elcaps build: {text}", flush=True)
+
+
 def build(root: str | os.PathLike[str]) -> int:
     """Compile every kernel into the numba cache of the ``elcaps`` package staged under ``root``.
 
@@ -99,13 +137,30 @@ def build(root: str | os.PathLike[str]) -> int:
     stamp, digest = root.parent / SOURCES_STAMP, sources_digest(root / "elcaps")
     if not stamp.is_file() or stamp.read_text() != digest:
         wipe(root)  # a kernel's cached code inlines its callees, whose edits numba does not see
-    out = warmup("panda", say=lambda text: print(f"elcaps build: {text}", flush=True))
+    if (os.cpu_count() or 1) > 1 and os.environ.get("ELCAPS_BUILD_JOBS") != "1":
+        with tempfile.TemporaryDirectory(prefix="elcaps-build-") as caches:
+            codes = run_parts(root, Path(caches))
+            merged = merge_parts(root, Path(caches))
+        _say(f"the two halves ran at once (exit statuses {codes}); {merged} cache files merged")
+    # the whole warmup on the merged cache: it loads what the halves compiled and compiles what
+    # they did not (nothing, unless a half failed), so the wheel holds every kernel either way
+    out = warmup("panda", say=_say)
     stamp.write_text(digest)
     counts = prune(root)
-    print(f"elcaps build: {out['compiled']} kernel signatures compiled into the wheel's cache "
-          f"({counts['kept']} files kept, {counts['removed']} stale removed)", flush=True)
+    _say(f"{out['compiled']} kernel signatures compiled in the last pass, {out['loaded']} loaded "
+         f"({counts['kept']} cache files kept, {counts['removed']} stale removed)")
+    return 0
+
+
+def _part(part: int) -> int:
+    """One half of the warmup (run by :func:`run_parts`)."""
+    from .warmup import warmup
+
+    warmup("panda", say=lambda text: _say(f"[half {part + 1}] {text}"), part=part)
     return 0
 
 
 if __name__ == "__main__":
+    if sys.argv[1] == "--part":
+        sys.exit(_part(int(sys.argv[2])))
     sys.exit(build(sys.argv[1]))

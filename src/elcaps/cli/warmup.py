@@ -82,6 +82,12 @@ def _steps(robot_name: str) -> list[tuple[str, Callable[[dict[str, Any]], None]]
 
         s["body"] = fit(s["robot"])
 
+    def shipped_body(s: dict[str, Any]) -> None:  # a body without compiling the fitter (PARTS[1])
+        from ..body import BodyModel
+        from ..robot.files import shipped_model_path
+
+        s["body"] = BodyModel.load(shipped_model_path(robot_name))
+
     def checks(s: dict[str, Any], body: Any, exact: str | None = None) -> None:
         from ..check.checker import Checker
 
@@ -121,6 +127,7 @@ def _steps(robot_name: str) -> list[tuple[str, Callable[[dict[str, Any]], None]]
         return lambda s: checks(s, s["body"], exact=mode)
 
     return [(f"load {robot_name}", load), ("fit (auto: every shape kind)", fit_auto),
+            (f"shipped model of {robot_name}", shipped_body),
             ("Checker: distances, in_collision, min_distance, colliding_pairs, query, jacobian, motion",
              checker_auto),
             ("Checker on each shape kind (" + ", ".join(SHAPE_KINDS) + ")", checker_kinds),
@@ -128,12 +135,17 @@ def _steps(robot_name: str) -> list[tuple[str, Callable[[dict[str, Any]], None]]
             ("exact tier on hulls", exact_tier("hulls")), ("exact tier on meshes", exact_tier("meshes"))]
 
 
-def warmup(robot: str = "panda", say: Callable[[str], None] | None = None) -> dict[str, Any]:
+# Two halves of the steps (indices into _steps) that compile about equally long, for two processes
+# with caches of their own (elcaps.cli.kernel_cache); ``None``, every step but the shipped model.
+PARTS = ((0, 1, 3, 4, 5), (0, 2, 6, 7))
+
+
+def warmup(robot: str = "panda", say: Callable[[str], None] | None = None, part: int | None = None) -> dict[str, Any]:
     """Run every kind of call once so that numba's cache holds every kernel.
 
-    ``say`` gets one progress line per step. Returns ``{"steps": [{"step", "seconds", "compiled",
-    "loaded"}], "seconds", "compiled", "loaded", "cache"}`` (kernel signatures compiled in this
-    process / loaded from the cache).
+    ``say`` gets one progress line per step; ``part``: run only the steps of ``PARTS[part]``. Returns
+    ``{"steps": [{"step", "seconds", "compiled", "loaded"}], "seconds", "compiled", "loaded", "cache"}``
+    (kernel signatures compiled in this process / loaded from the cache).
     """
     import warnings
 
@@ -141,7 +153,8 @@ def warmup(robot: str = "panda", say: Callable[[str], None] | None = None) -> di
     state: dict[str, Any] = {}
     rows = []
     t_all = time.perf_counter()
-    steps = _steps(robot)
+    every = _steps(robot)
+    steps = [every[k] for k in (PARTS[part] if part is not None else (0, 1, 3, 4, 5, 6, 7))]
     for i, (name, fn) in enumerate(steps, 1):
         c0, l0 = kernel_counts()
         t = time.perf_counter()

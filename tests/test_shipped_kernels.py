@@ -21,7 +21,7 @@ import pytest
 import tomllib
 
 from elcaps._shipped_kernels import seed
-from elcaps.cli.kernel_cache import prune, sources_digest, wipe
+from elcaps.cli.kernel_cache import merge_parts, prune, sources_digest, wipe
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -129,3 +129,16 @@ def test_an_edited_module_anywhere_makes_the_build_start_from_no_cache(tmp_path:
         (cache / name).write_bytes(b"x")
     assert wipe(tmp_path) == 2
     assert [p.name for p in cache.iterdir()] == ["b.cpython-311.pyc"]
+
+
+@pytest.mark.skipif(tuple(int(v) for v in numba.__version__.split(".")[:2]) < (0, 68),
+                    reason="numba < 0.68 stamps its cache with file times: a shipped cache does not apply")
+def test_the_halves_caches_merge_into_the_staged_package(tmp_path: Path) -> None:
+    """The build's two halves compile into folders of their own; merged, numba finds them in-tree."""
+    package, caches = tmp_path / "lib" / "elcaps", tmp_path / "caches"
+    package.mkdir(parents=True)
+    (package / "mod.py").write_text(MODULE)
+    assert _run(package, NUMBA_CACHE_DIR=str(caches / "part0"), ELCAPS_SHIPPED_KERNELS="0") == (0, 1)
+    assert not (package / "__pycache__").exists() or not any((package / "__pycache__").glob("*.nbi"))
+    assert merge_parts(tmp_path / "lib", caches) == 2  # one data file, then the index
+    assert _run(package) == (1, 0), "numba did not load the merged cache"

@@ -24,6 +24,8 @@ from elcaps._shipped_kernels import seed
 from elcaps.cli.kernel_cache import merge_parts, prune, sources_digest, wipe
 
 ROOT = Path(__file__).resolve().parents[1]
+content_stamps = pytest.mark.skipif(tuple(int(v) for v in numba.__version__.split(".")[:2]) < (0, 68),
+                                    reason="numba < 0.68 stamps its cache by file time: a shipped cache never applies")
 
 MODULE = textwrap.dedent("""
     import numba
@@ -59,8 +61,7 @@ def _run(folder: Path, **env_vars: str) -> tuple[int, int]:
     return int(hits), int(misses)
 
 
-@pytest.mark.skipif(tuple(int(v) for v in numba.__version__.split(".")[:2]) < (0, 68),
-                    reason="numba < 0.68 stamps its cache with file times: a shipped cache does not apply")
+@content_stamps
 def test_a_cache_built_beside_a_module_survives_copying_it(tmp_path: Path) -> None:
     built, installed = tmp_path / "built", tmp_path / "installed"
     built.mkdir()
@@ -97,8 +98,7 @@ def _seed(root: Path, **env_vars: str) -> int:
     return int(out.stdout.split()[-1])
 
 
-@pytest.mark.skipif(tuple(int(v) for v in numba.__version__.split(".")[:2]) < (0, 68),
-                    reason="numba < 0.68 stamps its cache with file times: a shipped cache does not apply")
+@content_stamps
 def test_shipped_kernels_seed_a_cache_folder_set_elsewhere(tmp_path: Path) -> None:
     package, elsewhere = tmp_path / "pkg", tmp_path / "numba-cache"
     package.mkdir()
@@ -131,8 +131,7 @@ def test_an_edited_module_anywhere_makes_the_build_start_from_no_cache(tmp_path:
     assert [p.name for p in cache.iterdir()] == ["b.cpython-311.pyc"]
 
 
-@pytest.mark.skipif(tuple(int(v) for v in numba.__version__.split(".")[:2]) < (0, 68),
-                    reason="numba < 0.68 stamps its cache with file times: a shipped cache does not apply")
+@content_stamps
 def test_the_halves_caches_merge_into_the_staged_package(tmp_path: Path) -> None:
     """The build's two halves compile into folders of their own; merged, numba finds them in-tree."""
     package, caches = tmp_path / "lib" / "elcaps", tmp_path / "caches"

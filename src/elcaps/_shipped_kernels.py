@@ -5,8 +5,9 @@
 ``NUMBA_CACHE_DIR`` set, or a package folder the user cannot write (a system-wide or container
 install run by another user), it reads another folder, which starts empty. :func:`seed` copies the
 shipped entries into that folder once, so those processes start warm too. It runs at
-``import elcaps``, costs well under a millisecond when there is nothing to copy, and never fails
-the import. ``ELCAPS_SHIPPED_KERNELS=0`` turns it off (to measure an empty cache).
+``import elcaps``, costs a few milliseconds when there is nothing to copy (a walk of the package's
+folders; a marker file per seeded folder), and never fails the import.
+``ELCAPS_SHIPPED_KERNELS=0`` turns it off (to measure an empty cache).
 """
 
 from __future__ import annotations

@@ -3,15 +3,17 @@
 ``pip install .`` builds a wheel; its build step (``setup.py``) runs :func:`build` on the staged
 package (``build/lib``) in a fresh process. :func:`build` runs ``elcaps warmup`` there, so numba
 writes every kernel's compiled code into the ``__pycache__`` folders beside the staged modules,
-then :func:`prune` drops what does not belong to the sources being shipped. Numba compiles on one
-core, so on a machine with more the two halves of the warmup (``warmup.PARTS``) first run at once,
-each in a process with a cache folder of its own (:func:`run_parts`), and are merged into the
-staged folders (:func:`merge_parts`); the whole warmup then runs on the result, loading what the
-halves compiled and compiling what they missed. ``ELCAPS_BUILD_JOBS=1`` runs it on one core. The wheel carries
+then :func:`prune` drops what does not belong to the sources being shipped. The wheel carries
 those folders, so the installed package finds its kernels in numba's cache on the first call.
 
-This works because numba (from 0.68 on) stamps a cache index with the SHA-256 of its source file, not
-the file's time: the installed copy of a module has the same bytes, hence the same stamp, as the
+Numba compiles on one core, so on a machine with more, the two halves of the warmup
+(``warmup.PARTS``) first run at once, each in a process with a cache folder of its own
+(:func:`run_parts`), and are merged into the staged folders (:func:`merge_parts`); the whole
+warmup then runs on the result, loading what the halves compiled and compiling what they missed.
+``ELCAPS_BUILD_JOBS=1`` runs it on one core.
+
+This works because numba (from 0.68 on) stamps a cache index with the SHA-256 of its source file,
+not the file's time: the installed copy of a module has the same bytes, hence the same stamp, as the
 staged one it was compiled from. An entry is also keyed by the numba version, the Python
 bytecode and the CPU (name and features); where any of those differ (a wheel copied to another
 machine, another numba), numba ignores the entry and compiles as before. Where numba caches in

@@ -8,18 +8,21 @@ and that pruning keeps exactly the entries of the sources as they are.
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
 import subprocess
 import sys
 import textwrap
+from importlib.metadata import PackageNotFoundError, distribution
 from pathlib import Path
 
 import numba
 import pytest
 import tomllib
 
+import elcaps
 from elcaps._shipped_kernels import seed
 from elcaps.cli.kernel_cache import merge_parts, prune, sources_digest, wipe
 
@@ -141,3 +144,30 @@ def test_the_halves_caches_merge_into_the_staged_package(tmp_path: Path) -> None
     assert not (package / "__pycache__").exists() or not any((package / "__pycache__").glob("*.nbi"))
     assert merge_parts(tmp_path / "lib", caches) == 2  # one data file, then the index
     assert _run(package) == (1, 0), "numba did not load the merged cache"
+
+
+def _installed_from_a_wheel() -> bool:
+    """Whether the elcaps under test is a regular (not editable) install, as CI's ``pip install .``."""
+    try:
+        url = json.loads(distribution("elcaps").read_text("direct_url.json") or "{}")
+    except (PackageNotFoundError, ValueError):
+        return False
+    return not url.get("dir_info", {}).get("editable", False) and "site-packages" in Path(elcaps.__file__).parts
+
+
+@content_stamps
+@pytest.mark.skipif(not _installed_from_a_wheel() or os.environ.get("ELCAPS_PRECOMPILE") == "0",
+                    reason="checks an install built by `pip install .` with the kernel step on")
+def test_the_installed_package_starts_with_its_kernels_compiled() -> None:
+    """A build step that failed only warns (in pip's output, hidden by default): catch it here. The
+    wheel's file list (RECORD) must name the kernels, and numba must find them for these sources."""
+    from elcaps.cli.first_run import SENTINELS
+
+    shipped = {Path(str(f)).name.split(".")[0] + "." + Path(str(f)).name.split(".")[1].split("-")[0]
+               for f in distribution("elcaps").files or [] if str(f).endswith(".nbi")}
+    for module, name in SENTINELS:
+        assert f"{module.rsplit('.', 1)[1]}.{name}" in shipped, f"the wheel ships no compiled {module}.{name}"
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    code = "from elcaps.cli.first_run import kernels_cached; print(kernels_cached())"
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.split()[-1] == "True", f"the installed elcaps ({elcaps.__file__}) has no compiled kernels"

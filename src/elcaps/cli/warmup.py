@@ -136,8 +136,10 @@ def _steps(robot_name: str) -> list[tuple[str, Callable[[dict[str, Any]], None]]
 
 
 # Two halves of the steps (indices into _steps) that compile about equally long, for two processes
-# with caches of their own (elcaps.cli.kernel_cache); ``None``, every step but the shipped model.
-PARTS = ((0, 1, 3, 4, 5), (0, 2, 6, 7))
+# with caches of their own (elcaps.cli.kernel_cache): the fitter, the checker and the meshes tier
+# (about 230 + 40 s on the 2-core sandbox); the hulls tier on the shipped model (about 250 s, the
+# checker's kernels it reaches included). ``part=None``: every step but the shipped model.
+PARTS = ((0, 1, 3, 4, 5, 7), (0, 2, 6))
 
 
 def warmup(robot: str = "panda", say: Callable[[str], None] | None = None, part: int | None = None) -> dict[str, Any]:

@@ -74,3 +74,12 @@ def test_first_run_is_told_from_the_cache(tmp_path):
                          capture_output=True, text=True, check=True).stdout.splitlines()
     assert out[0] == "False"
     assert str(tmp_path) in out[1] and "elcaps warmup" in out[1]
+
+
+def test_the_build_halves_name_real_steps_and_cover_every_step():
+    """kernel_cache runs warmup.PARTS at once, then every step: a half naming no step, or leaving one
+    to the last (serial) pass, would only cost build time, so it is checked here."""
+    steps = warmup._steps("panda")
+    assert all(key in steps for part in warmup.PARTS for key in part)
+    assert set(warmup.EVERY_STEP) <= set().union(*warmup.PARTS) <= set(steps)
+    assert all(part[0] == "load" for part in warmup.PARTS) and warmup.EVERY_STEP[0] == "load"

@@ -91,10 +91,16 @@ def _write_index(path: Path, version: str, stamp: Any, overloads: dict[Any, str]
         raise
 
 
-def source_of(index: Path) -> Path:
-    """The module of an index in a package's own cache: ``pkg/__pycache__/MOD.qualname-LINE.pyXY.nbi`` ->
-    ``pkg/MOD.py``."""
-    return index.parent.parent / (index.name.split(".", 1)[0] + ".py")
+def source_of(index: Path, package: Path | None = None) -> Path:
+    """The module of index ``MOD.qualname-LINE.pyXY.nbi``: ``package/MOD.py`` (``package``: by default
+    the folder above the index's ``__pycache__``)."""
+    return (index.parent.parent if package is None else package) / (index.name.split(".", 1)[0] + ".py")
+
+
+def fresh(entry: tuple[str, Any, dict[Any, str]] | None, source: Path) -> bool:
+    """Whether an index entry (:func:`read_index`) was written for ``source`` as it is now (its stamp is
+    the source's SHA-256; numba < 0.68 stamped file times, which are never fresh here)."""
+    return entry is not None and source.is_file() and entry[1] == hashlib.sha256(source.read_bytes()).digest()
 
 
 def merge_index(index: Path, target: Path, source: Path) -> int:
@@ -106,7 +112,7 @@ def merge_index(index: Path, target: Path, source: Path) -> int:
     stamp is not ``source``'s SHA-256 is of no use and is skipped.
     """
     ours = read_index(index)
-    if ours is None or not source.is_file() or ours[1] != hashlib.sha256(source.read_bytes()).digest():
+    if ours is None or not fresh(ours, source):
         return 0  # written for other sources (or by a numba that stamps by file time): of no use
     version, stamp, shipped = ours
     theirs = read_index(target / index.name) if (target / index.name).exists() else None

@@ -30,7 +30,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from .._shipped_kernels import merge_index, read_index, source_of
+from .._shipped_kernels import fresh, merge_index, read_index, source_of
 
 
 def prune(root: Path) -> dict[str, int]:
@@ -45,10 +45,7 @@ def prune(root: Path) -> dict[str, int]:
         referenced: set[str] = set()
         for index in cache.glob("*.nbi"):
             entry = read_index(index)
-            source = source_of(index)
-            fresh = (entry is not None and source.is_file()
-                     and entry[1] == hashlib.sha256(source.read_bytes()).digest())
-            if fresh and entry is not None:
+            if entry is not None and fresh(entry, source_of(index)):
                 referenced |= set(entry[2].values())
                 kept += 1
             else:
@@ -111,7 +108,7 @@ def merge_parts(root: Path, caches: Path) -> int:
             target = package / "__pycache__"
             target.mkdir(exist_ok=True)
             for index in sorted(folder.glob("*.nbi")):
-                written += merge_index(index, target, package / (index.name.split(".", 1)[0] + ".py"))
+                written += merge_index(index, target, source_of(index, package))
     return written
 
 

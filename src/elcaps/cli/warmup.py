@@ -68,8 +68,9 @@ def cache_location() -> str:
     return f"beside the package ({path} and the other __pycache__ folders of {os.path.dirname(_kernels.__file__)}/..)"
 
 
-def _steps(robot_name: str) -> list[tuple[str, Callable[[dict[str, Any]], None]]]:
-    """The calls that compile the kernels, in order; each gets and fills a shared state dict."""
+def _steps(robot_name: str) -> dict[str, tuple[str, Callable[[dict[str, Any]], None]]]:
+    """The calls that compile the kernels, by key: (label, call); each call gets and fills a shared
+    state dict (``"load"`` first; ``"fit"`` or ``"shipped"`` before the checks that need a body)."""
 
     def load(s: dict[str, Any]) -> None:
         from ..robot.model import load_robot
@@ -126,20 +127,22 @@ def _steps(robot_name: str) -> list[tuple[str, Callable[[dict[str, Any]], None]]
     def exact_tier(mode: str) -> Callable[[dict[str, Any]], None]:
         return lambda s: checks(s, s["body"], exact=mode)
 
-    return [(f"load {robot_name}", load), ("fit (auto: every shape kind)", fit_auto),
-            (f"shipped model of {robot_name}", shipped_body),
-            ("Checker: distances, in_collision, min_distance, colliding_pairs, query, jacobian, motion",
-             checker_auto),
-            ("Checker on each shape kind (" + ", ".join(SHAPE_KINDS) + ")", checker_kinds),
-            ("Checker(method='paper')", checker_paper),
-            ("exact tier on hulls", exact_tier("hulls")), ("exact tier on meshes", exact_tier("meshes"))]
+    return {"load": (f"load {robot_name}", load), "fit": ("fit (auto: every shape kind)", fit_auto),
+            "shipped": (f"shipped model of {robot_name}", shipped_body),
+            "checker": ("Checker: distances, in_collision, min_distance, colliding_pairs, query, jacobian, motion",
+                        checker_auto),
+            "kinds": ("Checker on each shape kind (" + ", ".join(SHAPE_KINDS) + ")", checker_kinds),
+            "paper": ("Checker(method='paper')", checker_paper),
+            "hulls": ("exact tier on hulls", exact_tier("hulls")),
+            "meshes": ("exact tier on meshes", exact_tier("meshes"))}
 
 
-# Two halves of the steps (indices into _steps) that compile about equally long, for two processes
-# with caches of their own (elcaps.cli.kernel_cache): the fitter, the checker and the meshes tier
-# (about 230 + 40 s on the 2-core sandbox); the hulls tier on the shipped model (about 250 s, the
-# checker's kernels it reaches included). ``part=None``: every step but the shipped model.
-PARTS = ((0, 1, 3, 4, 5, 7), (0, 2, 6))
+EVERY_STEP = ("load", "fit", "checker", "kinds", "paper", "hulls", "meshes")
+# Two halves of the steps that compile about equally long, for two processes with caches of their
+# own (elcaps.cli.kernel_cache): the fitter, the checker and the meshes tier (about 230 + 40 s on the
+# 2-core sandbox); the hulls tier on the shipped model (about 250 s, the checker's kernels it reaches
+# included). Together they cover EVERY_STEP.
+PARTS = (("load", "fit", "checker", "kinds", "paper", "meshes"), ("load", "shipped", "hulls"))
 
 
 def warmup(robot: str = "panda", say: Callable[[str], None] | None = None, part: int | None = None) -> dict[str, Any]:
@@ -156,7 +159,7 @@ def warmup(robot: str = "panda", say: Callable[[str], None] | None = None, part:
     rows = []
     t_all = time.perf_counter()
     every = _steps(robot)
-    steps = [every[k] for k in (PARTS[part] if part is not None else (0, 1, 3, 4, 5, 6, 7))]
+    steps = [every[k] for k in (PARTS[part] if part is not None else EVERY_STEP)]
     for i, (name, fn) in enumerate(steps, 1):
         c0, l0 = kernel_counts()
         t = time.perf_counter()

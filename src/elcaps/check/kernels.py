@@ -366,24 +366,56 @@ def config_in_collision_paper(q, i, kin, shapes, sp, scratch):
     return False
 
 
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def _lead_overlap(q, i, kin, shapes, sp, n_round, first, scratch):
+    """Whether the lead pair (``first.lead``) overlaps at ``q[i]``, posed in the frame of its root joint:
+    only the joints below the root on the way to its two shapes. A signed distance does not depend on
+    the frame; the placements written here are overwritten by the caller's world poses (the first
+    joints contain the lead joints and the root), and the shapes' world params marked not done."""
+    oMi, world, seg, done = scratch.oMi, scratch.world, scratch.seg, scratch.done
+    root, k = first.lead[1], first.lead[2]
+    if root >= 0:
+        for c in range(12):
+            oMi[root, c] = 0.0
+        oMi[root, 0] = oMi[root, 4] = oMi[root, 8] = 1.0
+    joint_placements_one(q, i, kin.parent, kin.code, kin.idx_q, kin.placement, kin.axis, oMi, first.lead_joint,
+                         bool(True))  # noqa: UP018
+    world_shapes(oMi, shapes.joint, shapes.local, shapes.segment, shapes.need_world, world, seg, bool(True),  # noqa: UP018
+                 first.lead_shape, bool(True))  # noqa: UP018
+    if k < n_round:
+        round_block(seg, sp.a, sp.b, sp.static, k, k + 1, scratch.gather, scratch.buffer)
+        return scratch.buffer[k] < 0.0
+    done[sp.a[k]] = 0.0
+    done[sp.b[k]] = 0.0
+    hit = _general_overlap(k, k + 1, oMi, shapes, sp, seg, world, done)
+    done[sp.a[k]] = 0.0
+    done[sp.b[k]] = 0.0
+    return hit
+
+
 @nb.njit(cache=True, error_model="numpy")
 def config_in_collision(q, i, kin, shapes, sp, n_round, first, scratch):
     """Whether some shape pair overlaps (signed distance < 0) at ``q[i]``.
 
-    Stops at the first overlap found. The pairs come in the checker's collision order (the most
-    often colliding first); the first :data:`FIRST_ROUND` round pairs and the first
+    Stops at the first overlap found. The pairs come in the checker's collision order (a greedy
+    cover of sampled configurations: :func:`elcaps.check.plan.greedy_cover`). The lead pair goes
+    first, posed in its root joint's frame (:func:`_lead_overlap`; where that poses fewer joints); then
+    the first :data:`FIRST_ROUND` round pairs and the first
     :data:`FIRST_GENERAL` general pairs are tested before the poses of the other joints and shapes
     are computed (the rest of the round pairs then go by blocks of :data:`BLOCK`).
     ``first`` (:class:`~elcaps.check.layout.FirstPoses`) marks the joints and shapes those pairs need
     (built once by the checker), so a configuration that collides there costs only their part of
     the kinematics. The round-pair distances are those of
-    :func:`config_distances`, bit for bit.
+    :func:`config_distances`, bit for bit (the lead pair's, in its root's frame, only up to rounding:
+    it can add an overlap by a few ulps, the world-frame test that follows never misses one).
     """
     oMi, world, seg, gather, rdist, done = (scratch.oMi, scratch.world, scratch.seg, scratch.gather, scratch.buffer,
                                             scratch.done)
     sp_a, sp_b, static = sp.a, sp.b, sp.static
     for s in range(shapes.joint.shape[0]):
         done[s] = 0.0  # world params of general shapes: computed when a pair needs them
+    if first.lead[0] != 0 and _lead_overlap(q, i, kin, shapes, sp, n_round, first, scratch):
+        return True
     # (bool(...), int(...): flags and indices typed as values, not literals, so that one compiled
     # specialisation of each callee serves both phases)
     joint_placements_one(q, i, kin.parent, kin.code, kin.idx_q, kin.placement, kin.axis, oMi, first.joint,
@@ -412,10 +444,12 @@ def config_in_collision(q, i, kin, shapes, sp, n_round, first, scratch):
 
 
 def first_poses(kin_parent: np.ndarray, shape_joint: np.ndarray, sp_a: np.ndarray, sp_b: np.ndarray,
-                n_round: int) -> tuple[np.ndarray, np.ndarray]:
-    """``(first_joint (J,), first_shape (S,))`` bool: the joints (with their ancestors) and shapes
-    of the first :data:`FIRST_ROUND` round pairs and :data:`FIRST_GENERAL` general pairs of
-    :func:`config_in_collision`'s order."""
+                n_round: int, lead: int = 0) -> tuple[np.ndarray, ...]:
+    """The fields of :class:`~elcaps.check.layout.FirstPoses`: ``first_joint (J,)``, ``first_shape (S,)``
+    bool, the joints (with their ancestors) and shapes of the first :data:`FIRST_ROUND` round pairs and
+    :data:`FIRST_GENERAL` general pairs of :func:`config_in_collision`'s order; then the lead stage for
+    shape pair ``lead`` (one of those): ``lead_joint (J,)``, ``lead_shape (S,)`` bool and ``[on, root,
+    lead] (3,)`` int64, on only when it poses fewer joints than the first pairs do."""
     first_shape = np.zeros(len(shape_joint), dtype=np.bool_)
     first_joint = np.zeros(len(kin_parent), dtype=np.bool_)
     picks = list(range(min(FIRST_ROUND, n_round))) + list(range(n_round, min(n_round + FIRST_GENERAL, len(sp_a))))
@@ -426,7 +460,28 @@ def first_poses(kin_parent: np.ndarray, shape_joint: np.ndarray, sp_a: np.ndarra
             while j >= 0 and not first_joint[j]:
                 first_joint[j] = True
                 j = int(kin_parent[j])
-    return first_joint, first_shape
+    lead_joint = np.zeros(len(kin_parent), dtype=np.bool_)
+    lead_shape = np.zeros(len(shape_joint), dtype=np.bool_)
+    if lead not in picks:
+        return first_joint, first_shape, lead_joint, lead_shape, np.array([0, -1, 0], dtype=np.int64)
+
+    def chain(s: int) -> list[int]:
+        out, j = [], int(shape_joint[s])
+        while j >= 0:
+            out.append(j)
+            j = int(kin_parent[j])
+        return out
+
+    a, b = int(sp_a[lead]), int(sp_b[lead])
+    chain_a, chain_b = chain(a), chain(b)
+    common = set(chain_a) & set(chain_b)
+    root = max(common) if common else -1  # (parents come before their children)
+    for j in chain_a + chain_b:
+        if j > root:
+            lead_joint[j] = True
+    lead_shape[a] = lead_shape[b] = True
+    on = int(lead_joint.sum() < first_joint.sum())
+    return first_joint, first_shape, lead_joint, lead_shape, np.array([on, root, lead], dtype=np.int64)
 
 
 @nb.njit(cache=True)

@@ -61,7 +61,8 @@ F_PLACEMENT, F_AXIS, F_SHAPE_LOCAL, F_SEG_LOCAL, F_STATIC, F_CSTATIC = 18, 19, 2
 # bool (one byte each)
 B_NEED_WORLD, B_FIRST_JOINT, B_FIRST_SHAPE = 24, 25, 26
 W_WORK = 27  # float64 scratch (Scratch views)
-N_SEGMENTS = 28
+B_LEAD_JOINT, B_LEAD_SHAPE, I_LEAD = 28, 29, 30  # FirstPoses' lead stage
+N_SEGMENTS = 31
 # META_* scalars
 META_NQ, META_N_ROUND, META_DIRECT, META_N_PAIRS, META_N_BUFFER, META_N_GATHER, META_N_JOINTS = 0, 1, 2, 3, 4, 5, 6
 META_N_SHAPES, META_N_SHAPE_PAIRS = 7, 8
@@ -70,6 +71,7 @@ N_META = 9
 OK = FREE = 0
 HIT = 1
 BAD_SHAPE, NOT_FINITE, NOT_UNIT = 2, 3, 4
+LARGE_PAIRS = 1000  # shape pairs from which single calls scan on a fresh scratch (elcaps.check.single)
 UNIT_EXACT = 2e-12  # |norm² - 1| at most this counts as unit (elcaps.robot.model._EXACT)
 
 
@@ -149,7 +151,8 @@ def _compiled(blob, hdr, meta):
                      _seg_f2(blob, hdr, F_CSTATIC, STATIC_SIZE, k))
     rows = Rows(_seg_u(blob, hdr, I_ROW_A), _seg_u(blob, hdr, I_ROW_B0), _seg_u(blob, hdr, I_ROW_LEN),
                 _seg_u(blob, hdr, I_ROW_OFF), _seg_u(blob, hdr, I_ROW_SLOT))
-    first = FirstPoses(_seg_b(blob, hdr, B_FIRST_JOINT), _seg_b(blob, hdr, B_FIRST_SHAPE))
+    first = FirstPoses(_seg_b(blob, hdr, B_FIRST_JOINT), _seg_b(blob, hdr, B_FIRST_SHAPE),
+                       _seg_b(blob, hdr, B_LEAD_JOINT), _seg_b(blob, hdr, B_LEAD_SHAPE), _seg_i(blob, hdr, I_LEAD))
     return Compiled(kin, shapes, sp, csp, rows, first)
 
 
@@ -239,7 +242,9 @@ def pack(checker: Checker) -> np.ndarray:
         F_SHAPE_LOCAL: (shapes.local, np.float64), F_SEG_LOCAL: (shapes.segment, np.float64),
         F_STATIC: (sp.static, np.float64), F_CSTATIC: (csp.static, np.float64),
         B_NEED_WORLD: (shapes.need_world, np.bool_), B_FIRST_JOINT: (first.joint, np.bool_),
-        B_FIRST_SHAPE: (first.shape, np.bool_), W_WORK: (np.zeros(n_work), np.float64)}
+        B_FIRST_SHAPE: (first.shape, np.bool_), W_WORK: (np.zeros(n_work), np.float64),
+        B_LEAD_JOINT: (first.lead_joint, np.bool_), B_LEAD_SHAPE: (first.lead_shape, np.bool_),
+        I_LEAD: (first.lead, np.int64)}
     blob = pack_segments([segments[k] for k in range(N_SEGMENTS)])
     init_work(blob)
     return blob
@@ -290,15 +295,23 @@ def _one_row(q):
 @nb.njit(cache=True)
 def single_in_collision(q, blob):
     """``in_collision`` of one configuration ``q (nq,)`` (float64, C-contiguous): :data:`HIT` or
-    :data:`FREE`, or a validation code ≥ :data:`BAD_SHAPE` (nothing computed)."""
+    :data:`FREE`, or a validation code ≥ :data:`BAD_SHAPE` (nothing computed). On a model of at
+    least :data:`LARGE_PAIRS` shape pairs the lead pair is tested on the blob's work and the rest,
+    if it is clear, on a fresh scratch (:func:`_fresh_scratch`: half the cost of a full scan there)."""
     Q = _one_row(q)
     code = check_rows(Q, blob)
     if code != OK:
         return code
     hdr, meta = _header(blob)
     data = _compiled(blob, hdr, meta)
-    hit = K.config_in_collision(Q, 0, data.kin, data.shapes, data.collision_pairs, meta[META_N_ROUND], data.first,
-                                _scratch(blob, hdr, meta))
+    n_round = meta[META_N_ROUND]
+    scratch = _scratch(blob, hdr, meta)
+    if meta[META_N_SHAPE_PAIRS] >= LARGE_PAIRS:
+        if data.first.lead[0] != 0 and K._lead_overlap(Q, 0, data.kin, data.shapes, data.collision_pairs, n_round,
+                                                      data.first, scratch):
+            return HIT
+        scratch = _fresh_scratch(data, meta)
+    hit = K.config_in_collision(Q, 0, data.kin, data.shapes, data.collision_pairs, n_round, data.first, scratch)
     return HIT if hit else FREE
 
 

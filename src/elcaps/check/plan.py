@@ -4,9 +4,9 @@
 frame (:class:`~elcaps.check.layout.Shapes`), splits the shape pairs into round pairs (sphere /
 capsule against sphere / capsule, computed by the segment kernel) and general ones (the narrow
 phase), groups the round pairs into rows for the SIMD loop (:func:`elcaps.check.kernels.plan_rows`)
-and orders the pairs of ``in_collision``: most often colliding on :data:`ORDER_SAMPLES` random
-configurations (seed :data:`ORDER_SEED`) first, then closest at the neutral configuration. The order
-changes how early ``in_collision`` stops, never its result.
+and orders the pairs of ``in_collision`` by a greedy cover of :data:`ORDER_SAMPLES` random
+configurations (seed :data:`ORDER_SEED`; :func:`greedy_cover`), so that the first overlapping pair
+comes early. The order changes how early ``in_collision`` stops, never its result.
 
 The :class:`CheckPlan` is read-only by convention (a frozen dataclass of named tuples of arrays:
 do not write into the arrays); :class:`~elcaps.check.checker.Checker` exposes it as
@@ -49,7 +49,7 @@ from .layout import (
     Shapes,
 )
 
-ORDER_SAMPLES = 64  # random configurations that order the pairs of in_collision (most colliding first)
+ORDER_SAMPLES = 256  # random configurations that order the pairs of in_collision (a greedy cover)
 ORDER_SEED = 20261212
 
 
@@ -125,8 +125,8 @@ def plan_checker(robot: Robot, body: BodyModel, method: str = "exact") -> CheckP
     kin = KinArrays(kinematics.parent, kinematics.code, kinematics.idx_q, kinematics.placement, kinematics.axis)
     direct = n_round == len(sp.a) and sp.pair.tolist() == list(range(len(pairs)))
     rows = Rows(*kernels.plan_rows(sp.a, sp.b, n_round))
-    collision = _collision_order(robot, kin, shapes, sp, rows, direct, len(pairs), n_round)
-    first = FirstPoses(*kernels.first_poses(kin.parent, shapes.joint, collision.a, collision.b, n_round))
+    collision, lead = _collision_order(robot, kin, shapes, sp, rows, len(pairs), n_round)
+    first = FirstPoses(*kernels.first_poses(kin.parent, shapes.joint, collision.a, collision.b, n_round, lead))
     return CheckPlan(method, pairs, links, kinematics, kin, shapes, sp, collision, n_round, direct, rows, first)
 
 
@@ -192,29 +192,60 @@ def _mark_general(shapes: Shapes, sp: ShapePairs, n_round: int, method: str) -> 
     return shapes._replace(need_world=need)
 
 
-def _collision_order(robot: Robot, kin: KinArrays, shapes: Shapes, sp: ShapePairs, rows: Rows, direct: bool,
-                     n_pairs: int, n_round: int) -> ShapePairs:
-    """The shape pairs in ``in_collision``'s order: within the round and the general group, the pairs
-    colliding most often on :data:`ORDER_SAMPLES` random configurations first, then those closest
-    at the neutral configuration (stable)."""
+def _collision_order(robot: Robot, kin: KinArrays, shapes: Shapes, sp: ShapePairs, rows: Rows, n_pairs: int,
+                     n_round: int) -> tuple[ShapePairs, int]:
+    """The shape pairs in ``in_collision``'s order: within the round and the general group, a greedy
+    cover of :data:`ORDER_SAMPLES` random configurations (next, the shape pair that overlaps in most
+    of the sampled configurations no pair before it overlaps in; ties, then the pairs that overlap in
+    none of those, by how often they overlap and by their distance at the neutral configuration); and
+    the lead pair's index (:class:`~elcaps.check.layout.FirstPoses`)."""
     if not n_pairs:
-        return sp
+        return sp, 0
     neutral, _ = robot.check_configurations(np.clip(robot.neutral(), robot.lower, robot.upper))
     sample = robot.random_configurations(ORDER_SAMPLES, seed=ORDER_SEED)
-    near = _distances(np.ascontiguousarray(neutral), kin, shapes, sp, rows, direct, n_pairs)[0][sp.pair]
-    often = (_distances(np.ascontiguousarray(sample), kin, shapes, sp, rows, direct, n_pairs) < 0).mean(axis=0)
-    often = often[sp.pair]
-    order = np.concatenate([np.lexsort((near[:n_round], -often[:n_round])),
-                            n_round + np.lexsort((near[n_round:], -often[n_round:]))])
-    return ShapePairs(sp.a[order], sp.b[order], sp.pair[order], np.ascontiguousarray(sp.static[:, order]))
+    each = sp._replace(pair=np.arange(len(sp.a), dtype=sp.pair.dtype))  # every shape pair its own "link pair"
+    near = _distances(np.ascontiguousarray(neutral), kin, shapes, each, rows, len(sp.a))[0]
+    hit = _distances(np.ascontiguousarray(sample), kin, shapes, each, rows, len(sp.a), cutoff=0.0) < 0.0
+    order = np.concatenate([greedy_cover(hit[:, :n_round], near[:n_round]),
+                            n_round + greedy_cover(hit[:, n_round:], near[n_round:])])
+    hit = hit[:, order]  # the lead pair: the first round or general pair, whichever overlaps more often
+    lead = 0 if n_round and (n_round == len(sp.a) or hit[:, 0].sum() >= hit[:, n_round].sum()) else n_round
+    return ShapePairs(sp.a[order], sp.b[order], sp.pair[order], np.ascontiguousarray(sp.static[:, order])), lead
 
 
-def _distances(Q: np.ndarray, kin: KinArrays, shapes: Shapes, sp: ShapePairs, rows: Rows, direct: bool,
-               n_pairs: int) -> np.ndarray:
-    """``(N, P)`` distances of at most ``kernels.CHUNK`` validated configurations on this thread."""
+def greedy_cover(hit: np.ndarray, near: np.ndarray) -> np.ndarray:
+    """``(K,)`` an order of the columns of ``hit (N, K)`` bool that makes the first ``True`` of each
+    row come early (the greedy rule for min-sum set cover): repeatedly the column ``True`` in most of
+    the rows no chosen column covers, ties by ``near (K,)`` (smaller first); then the columns left,
+    most often ``True`` first, ties by ``near``."""
+    n, k = hit.shape
+    chosen: list[int] = []
+    taken = np.zeros(k, dtype=bool)
+    left = np.ones(n, dtype=bool)
+    while left.any():
+        count = hit[left].sum(axis=0)
+        count[taken] = 0
+        best = count.max(initial=0)
+        if best == 0:
+            break
+        tied = np.flatnonzero(count == best)
+        pick = int(tied[np.argmin(near[tied])])
+        chosen.append(pick)
+        taken[pick] = True
+        left &= ~hit[:, pick]
+    rest = np.flatnonzero(~taken)
+    rest = rest[np.lexsort((near[rest], -hit[:, rest].sum(axis=0)))]
+    return np.concatenate([np.asarray(chosen, dtype=np.int64), rest.astype(np.int64)])
+
+
+def _distances(Q: np.ndarray, kin: KinArrays, shapes: Shapes, sp: ShapePairs, rows: Rows, n_pairs: int,
+               cutoff: float | None = None) -> np.ndarray:
+    """``(N, P)`` distances of validated configurations on this thread (``sp.pair`` numbers the P
+    pairs; with ``cutoff``: ``min(distance, cutoff)``, the shape pairs beyond it not computed)."""
     out = np.empty((Q.shape[0], n_pairs))
-    kernels.distances_serial(Q, kin, shapes, sp, rows, direct, 0.0, False, out)
+    kernels.distances_serial(Q, kin, shapes, sp, rows, False, 0.0 if cutoff is None else cutoff, cutoff is not None,
+                             out)
     return out
 
 
-__all__ = ["ORDER_SAMPLES", "ORDER_SEED", "CheckPlan", "plan_checker"]
+__all__ = ["ORDER_SAMPLES", "ORDER_SEED", "CheckPlan", "greedy_cover", "plan_checker"]

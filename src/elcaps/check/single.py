@@ -2,8 +2,9 @@
 
 - :func:`single_kernel`: the packed single-call kernels (:mod:`elcaps.check.packed`), each compiled
   for its one signature on its first request and closed to other types; on models of at least
-  :data:`LARGE_PAIRS` shape pairs, the batch kernel on the one configuration instead (its scratch is
-  an allocation of its own, which halves a full scan there).
+  :data:`LARGE_PAIRS` shape pairs, distances (and the paper's ``in_collision``) run the batch kernel on
+  the one configuration instead (its scratch is an allocation of its own, which halves a full scan
+  there; the packed ``in_collision`` does the same after its lead pair).
 - :func:`hulls_collide`: ``in_collision(q)`` with ``exact="hulls"``, the fused pass on the calling
   thread (:func:`elcaps.check.overlap.hulls_single`).
 - :func:`general_path`: the slot of a checker whose single calls take the general path (the
@@ -32,7 +33,7 @@ _SIG_COLLIDE = nb.int64(nb.float64[::1], nb.float64[::1])
 _SIG_DISTANCES = nb.int64(nb.float64[::1], nb.float64[::1], nb.float64[::1])
 
 
-LARGE_PAIRS = 1000  # shape pairs from which a single call runs the batch kernel (a fresh scratch) instead
+LARGE_PAIRS = P.LARGE_PAIRS  # shape pairs from which a single call scans on a fresh scratch
 
 
 def is_large(blob: np.ndarray) -> bool:
@@ -54,7 +55,7 @@ def single_kernel(paper: bool, which: str, large: bool = False) -> Any:
     configuration, with its fresh scratch (:func:`elcaps.check.packed._fresh_scratch`): about 1 µs
     more per call, and on a model of thousands of shape pairs a configuration free on the shapes costs
     half (Talos's shipped model, 6,702 pairs)."""
-    if large:
+    if large and (paper or which == "distances"):  # (the packed in_collision handles large models itself)
         return _large_collide(paper) if which == "in_collision" else _large_distances()
     kernel: Any
     if which == "in_collision":

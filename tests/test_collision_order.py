@@ -1,4 +1,5 @@
-"""``in_collision``'s pair order (``plan.greedy_cover``) and its lead pair, posed in its root joint's frame.
+"""``in_collision``'s pair order (``elcaps.check.order.greedy_cover``) and its lead pair, posed in its
+root joint's frame.
 
 References: an exhaustive search over every order of small random cover problems (the greedy rule
 for min-sum set cover is within a factor 4 of the optimum, Feige, Lovász and Tetali 2004), the
@@ -19,7 +20,7 @@ import pytest
 
 from elcaps.body import BodyModel
 from elcaps.check.checker import Checker
-from elcaps.check.plan import greedy_cover
+from elcaps.check.order import greedy_cover
 from elcaps.fitting import fit
 from elcaps.robot.files import shipped_model_path
 

@@ -398,7 +398,7 @@ def config_in_collision(q, i, kin, shapes, sp, n_round, first, scratch):
     """Whether some shape pair overlaps (signed distance < 0) at ``q[i]``.
 
     Stops at the first overlap found. The pairs come in the checker's collision order (a greedy
-    cover of sampled configurations: :func:`elcaps.check.plan.greedy_cover`). The lead pair goes
+    cover of sampled configurations: :func:`elcaps.check.order.greedy_cover`). The lead pair goes
     first, posed in its root joint's frame (:func:`_lead_overlap`; where that poses fewer joints); then
     the first :data:`FIRST_ROUND` round pairs and the first
     :data:`FIRST_GENERAL` general pairs are tested before the poses of the other joints and shapes

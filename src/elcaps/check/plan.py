@@ -5,8 +5,8 @@ frame (:class:`~elcaps.check.layout.Shapes`), splits the shape pairs into round 
 capsule against sphere / capsule, computed by the segment kernel) and general ones (the narrow
 phase), groups the round pairs into rows for the SIMD loop (:func:`elcaps.check.kernels.plan_rows`)
 and orders the pairs of ``in_collision`` by a greedy cover of :data:`ORDER_SAMPLES` random
-configurations (seed :data:`ORDER_SEED`; :func:`greedy_cover`), so that the first overlapping pair
-comes early. The order changes how early ``in_collision`` stops, never its result.
+configurations (seed :data:`ORDER_SEED`; :func:`~elcaps.check.order.greedy_cover`), so that the
+first overlapping pair comes early. The order changes how early ``in_collision`` stops, never its result.
 
 The :class:`CheckPlan` is read-only by convention (a frozen dataclass of named tuples of arrays:
 do not write into the arrays); :class:`~elcaps.check.checker.Checker` exposes it as
@@ -48,6 +48,7 @@ from .layout import (
     ShapePairs,
     Shapes,
 )
+from .order import greedy_cover
 
 ORDER_SAMPLES = 256  # random configurations that order the pairs of in_collision (a greedy cover)
 ORDER_SEED = 20261212
@@ -213,31 +214,6 @@ def _collision_order(robot: Robot, kin: KinArrays, shapes: Shapes, sp: ShapePair
     return ShapePairs(sp.a[order], sp.b[order], sp.pair[order], np.ascontiguousarray(sp.static[:, order])), lead
 
 
-def greedy_cover(hit: np.ndarray, near: np.ndarray) -> np.ndarray:
-    """``(K,)`` an order of the columns of ``hit (N, K)`` bool that makes the first ``True`` of each
-    row come early (the greedy rule for min-sum set cover): repeatedly the column ``True`` in most of
-    the rows no chosen column covers, ties by ``near (K,)`` (smaller first); then the columns left,
-    most often ``True`` first, ties by ``near``."""
-    n, k = hit.shape
-    chosen: list[int] = []
-    taken = np.zeros(k, dtype=bool)
-    left = np.ones(n, dtype=bool)
-    while left.any():
-        count = hit[left].sum(axis=0)
-        count[taken] = 0
-        best = count.max(initial=0)
-        if best == 0:
-            break
-        tied = np.flatnonzero(count == best)
-        pick = int(tied[np.argmin(near[tied])])
-        chosen.append(pick)
-        taken[pick] = True
-        left &= ~hit[:, pick]
-    rest = np.flatnonzero(~taken)
-    rest = rest[np.lexsort((near[rest], -hit[:, rest].sum(axis=0)))]
-    return np.concatenate([np.asarray(chosen, dtype=np.int64), rest.astype(np.int64)])
-
-
 def _distances(Q: np.ndarray, kin: KinArrays, shapes: Shapes, sp: ShapePairs, rows: Rows, n_pairs: int,
                cutoff: float | None = None) -> np.ndarray:
     """``(N, P)`` distances of validated configurations on this thread (``sp.pair`` numbers the P
@@ -248,4 +224,4 @@ def _distances(Q: np.ndarray, kin: KinArrays, shapes: Shapes, sp: ShapePairs, ro
     return out
 
 
-__all__ = ["ORDER_SAMPLES", "ORDER_SEED", "CheckPlan", "greedy_cover", "plan_checker"]
+__all__ = ["ORDER_SAMPLES", "ORDER_SEED", "CheckPlan", "plan_checker"]

@@ -310,6 +310,34 @@ def config_distances(q, i, kin, shapes, sp, rows, direct, cutoff, use_cutoff, sc
 
 
 BLOCK = 64  # round pairs tested between two early-stop checks
+BALL_PASS = 16  # general pairs from which _general_overlap tests their bounding balls in a loop of their own
+BALL_BLOCK = 256  # general pairs per such loop
+
+
+@nb.njit(cache=True, fastmath=_ROUND_FLAGS)
+def ball_centres(seg, ns, mid):
+    """Rows 0–2 of ``mid``: the centres of the ``ns`` shapes' bounding balls, their axis segments' midpoints."""
+    for s in range(ns):
+        mid[0, s] = seg[SEG_P0, s] + 0.5 * seg[SEG_D, s]
+        mid[1, s] = seg[SEG_P0 + 1, s] + 0.5 * seg[SEG_D + 1, s]
+        mid[2, s] = seg[SEG_P0 + 2, s] + 0.5 * seg[SEG_D + 2, s]
+
+
+@nb.njit(cache=True, fastmath=_ROUND_FLAGS)
+def ball_gaps(sp_a, sp_b, balls, k0, k1, mid, gap):
+    """``gap[k] = |c_a - c_b|² - balls[k]²`` for the general pairs ``k0 <= k < k1`` (≥ 0: their bounding
+    balls are apart), ``c`` the balls' centres (:func:`ball_centres`). A loop of its own with unsigned
+    indices (no wraparound), so that it vectorises: about 4× faster than the test inside the pair loop
+    (Talos's shipped model, 6,702 pairs). The balls are grown by a relative 1e-12 (``plan``), far beyond
+    the rounding of the centres."""
+    m0, m1, m2 = mid[0], mid[1], mid[2]
+    for k in range(_U(k0), _U(k1)):
+        a = _U(sp_a[k])
+        b = _U(sp_b[k])
+        dx = m0[a] - m0[b]
+        dy = m1[a] - m1[b]
+        dz = m2[a] - m2[b]
+        gap[k] = dx * dx + dy * dy + dz * dz - balls[k] * balls[k]
 
 
 FIRST_ROUND = 4  # round pairs tested first, before the poses of the other joints and shapes
@@ -317,20 +345,31 @@ FIRST_GENERAL = 2  # general pairs tested first, likewise
 
 
 @nb.njit(cache=True, error_model="numpy")  # (not inlined: one compiled copy serves both calls)
-def _general_overlap(k0, k1, oMi, shapes, sp, seg, world, done):
+def _general_overlap(k0, k1, oMi, shapes, sp, seg, world, done, gather, gap):
     """Whether some general shape pair ``k0 <= k < k1`` overlaps (cheapest test first: the bounding balls
     about the axis segments' midpoints, the outer and inner capsules, a separating plane or an interior
     point (:func:`elcaps.check.certificates.cheap_verdict`), then ``overlap_fast``); computes
-    shapes' world params lazily (``done[s]``)."""
+    shapes' world params lazily (``done[s]``). More than :data:`BALL_PASS` pairs: their balls by blocks
+    of :data:`BALL_BLOCK`, in the vectorised :func:`ball_gaps` (``gather`` and ``gap (≥ k1,)`` its work
+    arrays), so that an early overlap does not pay for the whole pass."""
     balls = sp.static[STATIC_BALLS]
+    many = k1 - k0 > BALL_PASS and gap.shape[0] >= k1
+    if many:
+        ball_centres(seg, shapes.joint.shape[0], gather)
     for k in range(k0, k1):
         a = sp.a[k]
         b = sp.b[k]
-        dx = seg[SEG_P0, a] + 0.5 * seg[SEG_D, a] - seg[SEG_P0, b] - 0.5 * seg[SEG_D, b]
-        dy = seg[SEG_P0 + 1, a] + 0.5 * seg[SEG_D + 1, a] - seg[SEG_P0 + 1, b] - 0.5 * seg[SEG_D + 1, b]
-        dz = seg[SEG_P0 + 2, a] + 0.5 * seg[SEG_D + 2, a] - seg[SEG_P0 + 2, b] - 0.5 * seg[SEG_D + 2, b]
-        if dx * dx + dy * dy + dz * dz >= balls[k] * balls[k]:
-            continue  # bounding balls apart
+        if many:
+            if (k - k0) % BALL_BLOCK == 0:  # the next block's balls
+                ball_gaps(sp.a, sp.b, balls, k, min(k + BALL_BLOCK, k1), gather, gap)
+            if gap[k] >= 0.0:
+                continue  # bounding balls apart
+        else:
+            dx = seg[SEG_P0, a] + 0.5 * seg[SEG_D, a] - seg[SEG_P0, b] - 0.5 * seg[SEG_D, b]
+            dy = seg[SEG_P0 + 1, a] + 0.5 * seg[SEG_D + 1, a] - seg[SEG_P0 + 1, b] - 0.5 * seg[SEG_D + 1, b]
+            dz = seg[SEG_P0 + 2, a] + 0.5 * seg[SEG_D + 2, a] - seg[SEG_P0 + 2, b] - 0.5 * seg[SEG_D + 2, b]
+            if dx * dx + dy * dy + dz * dz >= balls[k] * balls[k]:
+                continue  # bounding balls apart
         axis = segment_distance(seg, a, b)
         if axis - seg[SEG_R_OUTER, a] - seg[SEG_R_OUTER, b] >= 0.0:
             continue  # outer capsules apart
@@ -387,7 +426,7 @@ def _lead_overlap(q, i, kin, shapes, sp, n_round, first, scratch):
         return scratch.buffer[k] < 0.0
     done[sp.a[k]] = 0.0
     done[sp.b[k]] = 0.0
-    hit = _general_overlap(k, k + 1, oMi, shapes, sp, seg, world, done)
+    hit = _general_overlap(k, k + 1, oMi, shapes, sp, seg, world, done, scratch.gather, scratch.buffer)
     done[sp.a[k]] = 0.0
     done[sp.b[k]] = 0.0
     return hit
@@ -428,7 +467,7 @@ def config_in_collision(q, i, kin, shapes, sp, n_round, first, scratch):
         if rdist[k] < 0.0:
             return True
     g1 = min(n_round + FIRST_GENERAL, sp_a.shape[0])
-    if g1 > n_round and _general_overlap(n_round, g1, oMi, shapes, sp, seg, world, done):
+    if g1 > n_round and _general_overlap(n_round, g1, oMi, shapes, sp, seg, world, done, gather, rdist):
         return True
     joint_placements_one(q, i, kin.parent, kin.code, kin.idx_q, kin.placement, kin.axis, oMi, first.joint,
                          bool(False))  # noqa: UP018
@@ -440,7 +479,8 @@ def config_in_collision(q, i, kin, shapes, sp, n_round, first, scratch):
         for k in range(k0, k1):
             if rdist[k] < 0.0:
                 return True
-    return g1 < sp_a.shape[0] and _general_overlap(g1, sp_a.shape[0], oMi, shapes, sp, seg, world, done)
+    return g1 < sp_a.shape[0] and _general_overlap(g1, sp_a.shape[0], oMi, shapes, sp, seg, world, done, gather,
+                                                  rdist)
 
 
 def first_poses(kin_parent: np.ndarray, shape_joint: np.ndarray, sp_a: np.ndarray, sp_b: np.ndarray,
@@ -534,7 +574,7 @@ def distances_serial(q, kin, shapes, sp, rows, direct, cutoff, use_cutoff, out):
 def _in_collision_batch(q, kin, shapes, sp, n_round, first, out, chunk):
     n = q.shape[0]
     for c in nb.prange((n + chunk - 1) // chunk):
-        scratch = _scratch(kin, shapes, n_round, n_round)
+        scratch = _scratch(kin, shapes, n_round, max(n_round, sp.a.shape[0]))
         for k in range(c * chunk, min(n, (c + 1) * chunk)):
             out[k] = config_in_collision(q, k, kin, shapes, sp, n_round, first, scratch)
 
@@ -550,7 +590,7 @@ def _in_collision_batch_paper(q, kin, shapes, sp, out, chunk):
 
 @nb.njit(cache=True)
 def _in_collision_serial(q, kin, shapes, sp, n_round, first, out):
-    scratch = _scratch(kin, shapes, n_round, n_round)
+    scratch = _scratch(kin, shapes, n_round, max(n_round, sp.a.shape[0]))
     for k in range(q.shape[0]):
         out[k] = config_in_collision(q, k, kin, shapes, sp, n_round, first, scratch)
 

@@ -109,3 +109,37 @@ def test_overlap_fast_equals_exact_sign(kind_a, kind_b):
         checked += 1
         assert overlap_fast(ka, pa, kb, pb) == (d < 0.0)
     assert checked >= 250
+
+
+def test_support_point_certificate_on_flat_capsules():
+    """Flat wide elliptical capsules (a torso) against thin ones (an arm) crossing beside their axes:
+    the pairs that each shape's support point towards the other decides (strictly inside the other
+    shape) before Newton overlap by the independent sampled support-function reference, and
+    ``overlap_fast`` agrees with that reference's sign on every pair farther than 1e-6 m from contact."""
+    from elcaps.geometry.narrowphase.kernels import _inside, axis_segment, segment_segment_params
+    from elcaps.geometry.narrowphase.newton import support_point
+    from helpers import sampled_signed_distance
+
+    rng = np.random.default_rng(23)
+    fired = checked = 0
+    for _ in range(40):
+        rot = random_rotation(rng)
+        torso = EllipticalCapsule(np.zeros(3), rot, 0.16, 0.09, rng.uniform(0.02, 0.05), 0.2)
+        side = rot[:, 0] * rng.uniform(0.15, 0.21) + rot[:, 1] * rng.normal() * 0.03  # axis just outside
+        arm = EllipticalCapsule(side, random_rotation(rng), 0.04, 0.035, 0.03, rng.uniform(0.1, 0.3))
+        (ka, pa), (kb, pb) = torso.packed(), arm.packed()
+        s, t = segment_segment_params.py_func(*axis_segment.py_func(pa), *axis_segment.py_func(pb))
+        sa, sb = axis_segment.py_func(pa), axis_segment.py_func(pb)
+        x = np.array(sa[:3]) + s * np.array(sa[3:])
+        y = np.array(sb[:3]) + t * np.array(sb[3:])
+        n = (y - x) / np.linalg.norm(y - x)
+        deep_b = _inside.py_func(pa, *support_point.py_func(pb, *-n))
+        deep_a = _inside.py_func(pb, *support_point.py_func(pa, *n))
+        if not (_inside.py_func(pb, *x) or _inside.py_func(pa, *y)) and (deep_a or deep_b):
+            fired += 1
+            assert sampled_signed_distance(torso, arm) < 0.0
+        ref = sampled_signed_distance(torso, arm)
+        if abs(ref) > 1e-6:
+            checked += 1
+            assert overlap_fast(ka, pa, kb, pb) == (ref < 0.0)
+    assert fired >= 5 and checked >= 30

@@ -56,7 +56,7 @@ from ..shapes import (
 from .ellipse import closest_point_ellipsoid
 from .epa import epa
 from .gjk import gjk, gjk_overlap
-from .newton import axis_start, newton_distance, newton_flat_caps, separation_bound
+from .newton import axis_start, newton_distance, newton_flat_caps, separation_bound, support_point
 from .paper import paper_details
 from .segment import any_perpendicular, axis_segment, point_segment_param, segment_segment_params
 
@@ -341,8 +341,9 @@ def overlap_fast(kind_a, pa, kind_b, pb) -> bool:
     """Collision decision of a pair with an ellipsoid or elliptical capsule, mostly without GJK.
 
     In order: a point of A's axis (closest to B's axis) strictly inside B, the converse, or their
-    midpoint inside both ⇒ overlap; the separation along the axes' closest-point direction ≥ 0, or a
-    certified Newton distance (:mod:`.newton`) ⇒ no overlap; a support point of Newton's last
+    midpoint inside both ⇒ overlap; the separation along the axes' closest-point direction ``n`` ≥ 0
+    ⇒ no overlap; B's support point along ``-n`` strictly inside A, or A's along ``n`` inside B ⇒
+    overlap; a certified Newton distance (:mod:`.newton`) ⇒ no overlap; a support point of Newton's last
     iterate strictly inside the other shape ⇒ overlap; otherwise :func:`overlap` (GJK with early
     exit).
     """
@@ -362,6 +363,14 @@ def overlap_fast(kind_a, pa, kind_b, pb) -> bool:
         nx, ny, nz = nx / nn, ny / nn, nz / nn
         if separation_bound(pa, pb, nx, ny, nz) >= 0.0:
             return False
+        # the point of each shape deepest towards the other, strictly inside it ⇒ overlap (before Newton,
+        # which an overlapping pair can only fail)
+        sx, sy, sz = support_point(pb, -nx, -ny, -nz)
+        if _inside(pa, sx, sy, sz):
+            return True
+        sx, sy, sz = support_point(pa, nx, ny, nz)
+        if _inside(pb, sx, sy, sz):
+            return True
         r = newton_distance(pa, pb, nx, ny, nz, 2.0 * s - 1.0, 0.0 < s < 1.0, 1.0 - 2.0 * t,
                             0.0 < t < 1.0)
         if r[0]:

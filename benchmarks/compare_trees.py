@@ -9,7 +9,9 @@ Each round runs one fresh process per tree, alternating (base, head, base, head,
 of the machine's load hits both. A process loads each robot and its shipped model (the head tree's
 ``robots/models/ROBOT.json``, the same file for both trees), draws 5000 configurations (seed 0) and
 times ``Checker.distances(Q)`` and ``Checker.in_collision(Q)`` on 2 threads and on 1, the best of
-``--repeat`` calls after one untimed call (compiling, or loading numba's cache). Printed: per row the
+``--repeat`` calls after one untimed call (compiling, or loading numba's cache). With ``--free``, also
+``in_collision`` on 300 configurations free on the shapes (drawn by ``free_configurations.py``), batched
+on one thread and one call each. Printed: per row the
 best µs per configuration of each tree over the rounds, the ratio head / base, and every round's
 figure (their spread is the noise to read the ratio against).
 """
@@ -31,6 +33,7 @@ warnings.simplefilter("ignore")
 import numba
 import elcaps
 robots, models, repeat = sys.argv[1].split(","), sys.argv[2], int(sys.argv[3])
+free_from = sys.argv[4]  # the benchmarks/ folder whose free_configurations.py draws free configurations, or ""
 out = {}
 for name in robots:
     robot = elcaps.load_robot(name)
@@ -46,14 +49,29 @@ for name in robots:
                 fn(Q)
                 best = min(best, time.perf_counter() - t0)
             out[f"{name} {what}, batch of 5000 ({threads} thread{'s' if threads > 1 else ''})"] = best / len(Q) * 1e6
+    if free_from:  # configurations free on the shapes, where every pair is cleared (benchmarks/free_configurations.py)
+        sys.path.insert(0, free_from)
+        from free_configurations import free_configurations
+        F = free_configurations(robot, checker, 300, 0)
+        numba.set_num_threads(1)
+        for what, fn in (("in_collision, 300 free, batch (1 thread)", lambda: checker.in_collision(F)),
+                         ("in_collision(q), 300 free, one call each", lambda: [checker.in_collision(q) for q in F])):
+            fn()
+            best = float("inf")
+            for _ in range(max(1, repeat // 10)):
+                t0 = time.perf_counter()
+                fn()
+                best = min(best, time.perf_counter() - t0)
+            out[f"{name} {what}"] = best / len(F) * 1e6
 print(json.dumps(out))
 """
 
 
-def run_tree(src: str, robots: list[str], repeat: int) -> dict[str, float]:
+def run_tree(src: str, robots: list[str], repeat: int, free: bool = False) -> dict[str, float]:
     env = dict(os.environ, PYTHONPATH=src)
     done = subprocess.run([sys.executable, "-c", WORKER, ",".join(robots), str(ROOT / "robots" / "models"),
-                           str(repeat)], env=env, check=True, capture_output=True, text=True)
+                           str(repeat), str(ROOT / "benchmarks") if free else ""], env=env, check=True,
+                          capture_output=True, text=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
@@ -64,11 +82,14 @@ def main() -> None:
     parser.add_argument("--robots", nargs="+", default=["panda", "talos"])
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--repeat", type=int, default=40, help="timed calls per row and process (best kept)")
+    parser.add_argument("--free", action="store_true",
+                        help="also time in_collision on 300 configurations free on the shapes (one thread; "
+                             "benchmarks/free_configurations.py draws them; robots with planning joints there)")
     args = parser.parse_args()
     runs: dict[str, dict[str, list[float]]] = {"base": {}, "head": {}}
     for r in range(args.rounds):
         for side, src in (("base", args.base), ("head", args.head)):
-            for row, us in run_tree(src, args.robots, args.repeat).items():
+            for row, us in run_tree(src, args.robots, args.repeat, args.free).items():
                 runs[side].setdefault(row, []).append(us)
             print(f"round {r + 1}/{args.rounds}: {side} done", file=sys.stderr, flush=True)
     print(f"best µs per configuration over {args.rounds} rounds; head = {args.head}, base = {args.base}")

@@ -71,7 +71,7 @@ def test_lead_pair_frame_and_verdicts(request, name):
     robot, body = _bodies(request, name)
     plan = Checker(robot, body).plan
     first, parent, shape_joint = plan.first, plan.kin.parent, plan.shapes.joint
-    on, root, k = (int(x) for x in first.lead)
+    on, root, k, n = (int(x) for x in first.lead[:4])
     want = np.zeros(len(parent), dtype=bool)
     for s in (plan.collision_pairs.a[k], plan.collision_pairs.b[k]):
         j = int(shape_joint[s])
@@ -80,6 +80,8 @@ def test_lead_pair_frame_and_verdicts(request, name):
             j = int(parent[j])
     assert j == root or root == -1
     np.testing.assert_array_equal(first.lead_joint, want)
+    np.testing.assert_array_equal(first.lead[4:], np.flatnonzero(want))
+    assert n == want.sum()
     assert on == int(want.sum() < first.joint.sum())
     assert first.lead_shape.sum() in (1, 2) and first.lead_shape[plan.collision_pairs.a[k]]
     Q = robot.random_configurations(600, seed=31)

@@ -45,6 +45,7 @@ import numpy as np
 from ..geometry.narrowphase.kernels import general_value_bounded, overlap_fast, paper_collide, signed_distance
 from ..geometry.narrowphase.segment import segment_params_core
 from ..geometry.shapes import P_CENTER, P_HALF, P_ROT, PACKED_SIZE
+from ..robot.fk_kernels import joint_placement
 from ..robot.kinematics import joint_placements_one
 from .certificates import OVERLAP, UNDECIDED, cheap_verdict
 from .layout import (
@@ -209,6 +210,23 @@ def world_shape(s, oMi, shape_joint, shape_local, world):
         world[s, k] = shape_local[s, k]
 
 
+@nb.njit(cache=True, inline="always")
+def world_segment(s, oMi, shape_joint, seg_local, seg):
+    """World segment column ``seg[0:6, s]`` of shape ``s`` from its joint's placement (the body of
+    :func:`world_shapes`)."""
+    j = shape_joint[s]
+    if j < 0:
+        for k in range(SEG_MOVING):
+            seg[k, s] = seg_local[s, k]
+    else:
+        x, y, z = seg_local[s, SEG_P0], seg_local[s, SEG_P0 + 1], seg_local[s, SEG_P0 + 2]
+        u, v, w = seg_local[s, SEG_D], seg_local[s, SEG_D + 1], seg_local[s, SEG_D + 2]
+        for a in range(3):
+            m0, m1, m2 = oMi[j, 3 * a], oMi[j, 3 * a + 1], oMi[j, 3 * a + 2]
+            seg[SEG_P0 + a, s] = oMi[j, 9 + a] + m0 * x + m1 * y + m2 * z
+            seg[SEG_D + a, s] = m0 * u + m1 * v + m2 * w
+
+
 @nb.njit(cache=True)
 def world_shapes(oMi, shape_joint, shape_local, seg_local, need_world, world, seg, lazy=False, select=None,
                  want=True):
@@ -220,17 +238,7 @@ def world_shapes(oMi, shape_joint, shape_local, seg_local, need_world, world, se
         if select is not None:
             if select.shape[0] > 0 and select[s] != want:
                 continue
-        j = shape_joint[s]
-        if j < 0:
-            for k in range(SEG_MOVING):
-                seg[k, s] = seg_local[s, k]
-        else:
-            x, y, z = seg_local[s, SEG_P0], seg_local[s, SEG_P0 + 1], seg_local[s, SEG_P0 + 2]
-            u, v, w = seg_local[s, SEG_D], seg_local[s, SEG_D + 1], seg_local[s, SEG_D + 2]
-            for a in range(3):
-                m0, m1, m2 = oMi[j, 3 * a], oMi[j, 3 * a + 1], oMi[j, 3 * a + 2]
-                seg[SEG_P0 + a, s] = oMi[j, 9 + a] + m0 * x + m1 * y + m2 * z
-                seg[SEG_D + a, s] = m0 * u + m1 * v + m2 * w
+        world_segment(s, oMi, shape_joint, seg_local, seg)
         if need_world[s] and not lazy:
             world_shape(s, oMi, shape_joint, shape_local, world)
 
@@ -412,15 +420,16 @@ def _lead_overlap(q, i, kin, shapes, sp, n_round, first, scratch):
     the frame; the placements written here are overwritten by the caller's world poses (the first
     joints contain the lead joints and the root), and the shapes' world params marked not done."""
     oMi, world, seg, done = scratch.oMi, scratch.world, scratch.seg, scratch.done
-    root, k = first.lead[1], first.lead[2]
+    lead = first.lead
+    root, k = lead[1], lead[2]
     if root >= 0:
         for c in range(12):
             oMi[root, c] = 0.0
         oMi[root, 0] = oMi[root, 4] = oMi[root, 8] = 1.0
-    joint_placements_one(q, i, kin.parent, kin.code, kin.idx_q, kin.placement, kin.axis, oMi, first.lead_joint,
-                         bool(True))  # noqa: UP018
-    world_shapes(oMi, shapes.joint, shapes.local, shapes.segment, shapes.need_world, world, seg, bool(True),  # noqa: UP018
-                 first.lead_shape, bool(True))  # noqa: UP018
+    for t in range(lead[3]):  # the lead joints, parents first
+        joint_placement(q, i, lead[4 + t], kin.parent, kin.code, kin.idx_q, kin.placement, kin.axis, oMi)
+    world_segment(sp.a[k], oMi, shapes.joint, shapes.segment, seg)
+    world_segment(sp.b[k], oMi, shapes.joint, shapes.segment, seg)
     if k < n_round:
         round_block(seg, sp.a, sp.b, sp.static, k, k + 1, scratch.gather, scratch.buffer)
         return scratch.buffer[k] < 0.0
@@ -451,10 +460,10 @@ def config_in_collision(q, i, kin, shapes, sp, n_round, first, scratch):
     oMi, world, seg, gather, rdist, done = (scratch.oMi, scratch.world, scratch.seg, scratch.gather, scratch.buffer,
                                             scratch.done)
     sp_a, sp_b, static = sp.a, sp.b, sp.static
-    for s in range(shapes.joint.shape[0]):
-        done[s] = 0.0  # world params of general shapes: computed when a pair needs them
     if first.lead[0] != 0 and _lead_overlap(q, i, kin, shapes, sp, n_round, first, scratch):
         return True
+    for s in range(shapes.joint.shape[0]):
+        done[s] = 0.0  # world params of general shapes: computed when a pair needs them
     # (bool(...), int(...): flags and indices typed as values, not literals, so that one compiled
     # specialisation of each callee serves both phases)
     joint_placements_one(q, i, kin.parent, kin.code, kin.idx_q, kin.placement, kin.axis, oMi, first.joint,
@@ -489,7 +498,8 @@ def first_poses(kin_parent: np.ndarray, shape_joint: np.ndarray, sp_a: np.ndarra
     bool, the joints (with their ancestors) and shapes of the first :data:`FIRST_ROUND` round pairs and
     :data:`FIRST_GENERAL` general pairs of :func:`config_in_collision`'s order; then the lead stage for
     shape pair ``lead`` (one of those): ``lead_joint (J,)``, ``lead_shape (S,)`` bool and ``[on, root,
-    lead] (3,)`` int64, on only when it poses fewer joints than the first pairs do."""
+    lead, n, the n lead joints ascending]`` int64, on only when it poses fewer joints than the first
+    pairs do."""
     first_shape = np.zeros(len(shape_joint), dtype=np.bool_)
     first_joint = np.zeros(len(kin_parent), dtype=np.bool_)
     picks = list(range(min(FIRST_ROUND, n_round))) + list(range(n_round, min(n_round + FIRST_GENERAL, len(sp_a))))
@@ -503,7 +513,7 @@ def first_poses(kin_parent: np.ndarray, shape_joint: np.ndarray, sp_a: np.ndarra
     lead_joint = np.zeros(len(kin_parent), dtype=np.bool_)
     lead_shape = np.zeros(len(shape_joint), dtype=np.bool_)
     if lead not in picks:
-        return first_joint, first_shape, lead_joint, lead_shape, np.array([0, -1, 0], dtype=np.int64)
+        return first_joint, first_shape, lead_joint, lead_shape, np.array([0, -1, 0, 0], dtype=np.int64)
 
     def chain(s: int) -> list[int]:
         out, j = [], int(shape_joint[s])
@@ -521,7 +531,9 @@ def first_poses(kin_parent: np.ndarray, shape_joint: np.ndarray, sp_a: np.ndarra
             lead_joint[j] = True
     lead_shape[a] = lead_shape[b] = True
     on = int(lead_joint.sum() < first_joint.sum())
-    return first_joint, first_shape, lead_joint, lead_shape, np.array([on, root, lead], dtype=np.int64)
+    joints = np.flatnonzero(lead_joint)  # (ascending: parents first)
+    return first_joint, first_shape, lead_joint, lead_shape, np.concatenate(
+        [np.array([on, root, lead, len(joints)], dtype=np.int64), joints.astype(np.int64)])
 
 
 @nb.njit(cache=True)

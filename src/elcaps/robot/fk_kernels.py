@@ -96,6 +96,67 @@ def _joint_motion(c, q, k, i, ux, uy, uz):
     return r, t0, t1, t2
 
 
+@nb.njit(cache=True, inline="always")
+def joint_placement(q, k, j, parent, code, idx_q, placement, axis, out):
+    """World placement ``out[j]`` of joint ``j`` for configuration ``q[k]``, from its parent's row of
+    ``out`` (computed already; the world for a root joint). The body of :func:`joint_placements_one`."""
+    c = code[j]
+    if c == RX or c == RY or c == RZ:
+        # aligned revolute: the joint rotation mixes two columns of the placement rotation
+        ca = np.cos(q[k, idx_q[j]])
+        sa = np.sin(q[k, idx_q[j]])
+        p0, p1, p2 = placement[j, 0], placement[j, 1], placement[j, 2]
+        p3, p4, p5 = placement[j, 3], placement[j, 4], placement[j, 5]
+        p6, p7, p8 = placement[j, 6], placement[j, 7], placement[j, 8]
+        if c == RX:
+            l0, l1, l2 = p0, ca * p1 + sa * p2, ca * p2 - sa * p1
+            l3, l4, l5 = p3, ca * p4 + sa * p5, ca * p5 - sa * p4
+            l6, l7, l8 = p6, ca * p7 + sa * p8, ca * p8 - sa * p7
+        elif c == RY:
+            l0, l1, l2 = ca * p0 - sa * p2, p1, sa * p0 + ca * p2
+            l3, l4, l5 = ca * p3 - sa * p5, p4, sa * p3 + ca * p5
+            l6, l7, l8 = ca * p6 - sa * p8, p7, sa * p6 + ca * p8
+        else:
+            l0, l1, l2 = ca * p0 + sa * p1, ca * p1 - sa * p0, p2
+            l3, l4, l5 = ca * p3 + sa * p4, ca * p4 - sa * p3, p5
+            l6, l7, l8 = ca * p6 + sa * p7, ca * p7 - sa * p6, p8
+        l9, l10, l11 = placement[j, 9], placement[j, 10], placement[j, 11]
+    else:
+        r, t0, t1, t2 = _joint_motion(c, q, k, idx_q[j], axis[j, 0], axis[j, 1], axis[j, 2])
+        # local = placement * M_j
+        l0 = placement[j, 0] * r[0] + placement[j, 1] * r[3] + placement[j, 2] * r[6]
+        l1 = placement[j, 0] * r[1] + placement[j, 1] * r[4] + placement[j, 2] * r[7]
+        l2 = placement[j, 0] * r[2] + placement[j, 1] * r[5] + placement[j, 2] * r[8]
+        l3 = placement[j, 3] * r[0] + placement[j, 4] * r[3] + placement[j, 5] * r[6]
+        l4 = placement[j, 3] * r[1] + placement[j, 4] * r[4] + placement[j, 5] * r[7]
+        l5 = placement[j, 3] * r[2] + placement[j, 4] * r[5] + placement[j, 5] * r[8]
+        l6 = placement[j, 6] * r[0] + placement[j, 7] * r[3] + placement[j, 8] * r[6]
+        l7 = placement[j, 6] * r[1] + placement[j, 7] * r[4] + placement[j, 8] * r[7]
+        l8 = placement[j, 6] * r[2] + placement[j, 7] * r[5] + placement[j, 8] * r[8]
+        l9 = placement[j, 9] + placement[j, 0] * t0 + placement[j, 1] * t1 + placement[j, 2] * t2
+        l10 = placement[j, 10] + placement[j, 3] * t0 + placement[j, 4] * t1 + placement[j, 5] * t2
+        l11 = placement[j, 11] + placement[j, 6] * t0 + placement[j, 7] * t1 + placement[j, 8] * t2
+    p = parent[j]
+    if p < 0:
+        out[j, 0], out[j, 1], out[j, 2], out[j, 3], out[j, 4], out[j, 5] = l0, l1, l2, l3, l4, l5
+        out[j, 6], out[j, 7], out[j, 8], out[j, 9], out[j, 10], out[j, 11] = l6, l7, l8, l9, l10, l11
+    else:
+        m0, m1, m2, m3, m4, m5 = out[p, 0], out[p, 1], out[p, 2], out[p, 3], out[p, 4], out[p, 5]
+        m6, m7, m8, m9, m10, m11 = out[p, 6], out[p, 7], out[p, 8], out[p, 9], out[p, 10], out[p, 11]
+        out[j, 0] = m0 * l0 + m1 * l3 + m2 * l6
+        out[j, 1] = m0 * l1 + m1 * l4 + m2 * l7
+        out[j, 2] = m0 * l2 + m1 * l5 + m2 * l8
+        out[j, 3] = m3 * l0 + m4 * l3 + m5 * l6
+        out[j, 4] = m3 * l1 + m4 * l4 + m5 * l7
+        out[j, 5] = m3 * l2 + m4 * l5 + m5 * l8
+        out[j, 6] = m6 * l0 + m7 * l3 + m8 * l6
+        out[j, 7] = m6 * l1 + m7 * l4 + m8 * l7
+        out[j, 8] = m6 * l2 + m7 * l5 + m8 * l8
+        out[j, 9] = m9 + m0 * l9 + m1 * l10 + m2 * l11
+        out[j, 10] = m10 + m3 * l9 + m4 * l10 + m5 * l11
+        out[j, 11] = m11 + m6 * l9 + m7 * l10 + m8 * l11
+
+
 @nb.njit(cache=True)
 def joint_placements_one(q, k, parent, code, idx_q, placement, axis, out, select=None, want=True):
     """World placements of the compiled joints for configuration ``q[k]`` (no allocation).
@@ -115,61 +176,7 @@ def joint_placements_one(q, k, parent, code, idx_q, placement, axis, out, select
         if select is not None:
             if select.shape[0] > 0 and select[j] != want:
                 continue
-        c = code[j]
-        if c == RX or c == RY or c == RZ:
-            # aligned revolute: the joint rotation mixes two columns of the placement rotation
-            ca = np.cos(q[k, idx_q[j]])
-            sa = np.sin(q[k, idx_q[j]])
-            p0, p1, p2 = placement[j, 0], placement[j, 1], placement[j, 2]
-            p3, p4, p5 = placement[j, 3], placement[j, 4], placement[j, 5]
-            p6, p7, p8 = placement[j, 6], placement[j, 7], placement[j, 8]
-            if c == RX:
-                l0, l1, l2 = p0, ca * p1 + sa * p2, ca * p2 - sa * p1
-                l3, l4, l5 = p3, ca * p4 + sa * p5, ca * p5 - sa * p4
-                l6, l7, l8 = p6, ca * p7 + sa * p8, ca * p8 - sa * p7
-            elif c == RY:
-                l0, l1, l2 = ca * p0 - sa * p2, p1, sa * p0 + ca * p2
-                l3, l4, l5 = ca * p3 - sa * p5, p4, sa * p3 + ca * p5
-                l6, l7, l8 = ca * p6 - sa * p8, p7, sa * p6 + ca * p8
-            else:
-                l0, l1, l2 = ca * p0 + sa * p1, ca * p1 - sa * p0, p2
-                l3, l4, l5 = ca * p3 + sa * p4, ca * p4 - sa * p3, p5
-                l6, l7, l8 = ca * p6 + sa * p7, ca * p7 - sa * p6, p8
-            l9, l10, l11 = placement[j, 9], placement[j, 10], placement[j, 11]
-        else:
-            r, t0, t1, t2 = _joint_motion(c, q, k, idx_q[j], axis[j, 0], axis[j, 1], axis[j, 2])
-            # local = placement * M_j
-            l0 = placement[j, 0] * r[0] + placement[j, 1] * r[3] + placement[j, 2] * r[6]
-            l1 = placement[j, 0] * r[1] + placement[j, 1] * r[4] + placement[j, 2] * r[7]
-            l2 = placement[j, 0] * r[2] + placement[j, 1] * r[5] + placement[j, 2] * r[8]
-            l3 = placement[j, 3] * r[0] + placement[j, 4] * r[3] + placement[j, 5] * r[6]
-            l4 = placement[j, 3] * r[1] + placement[j, 4] * r[4] + placement[j, 5] * r[7]
-            l5 = placement[j, 3] * r[2] + placement[j, 4] * r[5] + placement[j, 5] * r[8]
-            l6 = placement[j, 6] * r[0] + placement[j, 7] * r[3] + placement[j, 8] * r[6]
-            l7 = placement[j, 6] * r[1] + placement[j, 7] * r[4] + placement[j, 8] * r[7]
-            l8 = placement[j, 6] * r[2] + placement[j, 7] * r[5] + placement[j, 8] * r[8]
-            l9 = placement[j, 9] + placement[j, 0] * t0 + placement[j, 1] * t1 + placement[j, 2] * t2
-            l10 = placement[j, 10] + placement[j, 3] * t0 + placement[j, 4] * t1 + placement[j, 5] * t2
-            l11 = placement[j, 11] + placement[j, 6] * t0 + placement[j, 7] * t1 + placement[j, 8] * t2
-        p = parent[j]
-        if p < 0:
-            out[j, 0], out[j, 1], out[j, 2], out[j, 3], out[j, 4], out[j, 5] = l0, l1, l2, l3, l4, l5
-            out[j, 6], out[j, 7], out[j, 8], out[j, 9], out[j, 10], out[j, 11] = l6, l7, l8, l9, l10, l11
-        else:
-            m0, m1, m2, m3, m4, m5 = out[p, 0], out[p, 1], out[p, 2], out[p, 3], out[p, 4], out[p, 5]
-            m6, m7, m8, m9, m10, m11 = out[p, 6], out[p, 7], out[p, 8], out[p, 9], out[p, 10], out[p, 11]
-            out[j, 0] = m0 * l0 + m1 * l3 + m2 * l6
-            out[j, 1] = m0 * l1 + m1 * l4 + m2 * l7
-            out[j, 2] = m0 * l2 + m1 * l5 + m2 * l8
-            out[j, 3] = m3 * l0 + m4 * l3 + m5 * l6
-            out[j, 4] = m3 * l1 + m4 * l4 + m5 * l7
-            out[j, 5] = m3 * l2 + m4 * l5 + m5 * l8
-            out[j, 6] = m6 * l0 + m7 * l3 + m8 * l6
-            out[j, 7] = m6 * l1 + m7 * l4 + m8 * l7
-            out[j, 8] = m6 * l2 + m7 * l5 + m8 * l8
-            out[j, 9] = m9 + m0 * l9 + m1 * l10 + m2 * l11
-            out[j, 10] = m10 + m3 * l9 + m4 * l10 + m5 * l11
-            out[j, 11] = m11 + m6 * l9 + m7 * l10 + m8 * l11
+        joint_placement(q, k, j, parent, code, idx_q, placement, axis, out)
 
 
 @nb.njit(cache=True, inline="always")

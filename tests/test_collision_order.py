@@ -79,11 +79,9 @@ def test_lead_pair_frame_and_verdicts(request, name):
             want[j] = True
             j = int(parent[j])
     assert j == root or root == -1
-    np.testing.assert_array_equal(first.lead_joint, want)
     np.testing.assert_array_equal(first.lead[4:], np.flatnonzero(want))
     assert n == want.sum()
     assert on == int(want.sum() < first.joint.sum())
-    assert first.lead_shape.sum() in (1, 2) and first.lead_shape[plan.collision_pairs.a[k]]
     Q = robot.random_configurations(600, seed=31)
     for scale_pairs in (body.pairs, body.pairs[: max(1, len(body.pairs) // 3)]):
         checker = Checker(robot, dataclasses.replace(body, pairs=scale_pairs))

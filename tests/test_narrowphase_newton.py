@@ -117,7 +117,7 @@ def test_support_point_certificate_on_flat_capsules():
     shape) before Newton overlap by the independent sampled support-function reference, and
     ``overlap_fast`` agrees with that reference's sign on every pair farther than 1e-6 m from contact."""
     from elcaps.geometry.narrowphase.kernels import _inside, axis_segment, segment_segment_params
-    from elcaps.geometry.narrowphase.newton import support_point
+    from elcaps.geometry.narrowphase.support import support
     from helpers import sampled_signed_distance
 
     rng = np.random.default_rng(23)
@@ -133,8 +133,8 @@ def test_support_point_certificate_on_flat_capsules():
         x = np.array(sa[:3]) + s * np.array(sa[3:])
         y = np.array(sb[:3]) + t * np.array(sb[3:])
         n = (y - x) / np.linalg.norm(y - x)
-        deep_b = _inside.py_func(pa, *support_point.py_func(pb, *-n))
-        deep_a = _inside.py_func(pb, *support_point.py_func(pa, *n))
+        deep_b = _inside.py_func(pa, *support.py_func(pb, False, *-n))
+        deep_a = _inside.py_func(pb, *support.py_func(pa, False, *n))
         if not (_inside.py_func(pb, *x) or _inside.py_func(pa, *y)) and (deep_a or deep_b):
             fired += 1
             assert sampled_signed_distance(torso, arm) < 0.0

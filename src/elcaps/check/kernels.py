@@ -418,7 +418,8 @@ def _lead_overlap(q, i, kin, shapes, sp, n_round, first, scratch):
     """Whether the lead pair (``first.lead``) overlaps at ``q[i]``, posed in the frame of its root joint:
     only the joints below the root on the way to its two shapes. A signed distance does not depend on
     the frame; the placements written here are overwritten by the caller's world poses (the first
-    joints contain the lead joints and the root), and the shapes' world params marked not done."""
+    joints contain the lead joints and the root), and the caller marks every shape's world params
+    not done after it."""
     oMi, world, seg, done = scratch.oMi, scratch.world, scratch.seg, scratch.done
     lead = first.lead
     root, k = lead[1], lead[2]
@@ -433,12 +434,9 @@ def _lead_overlap(q, i, kin, shapes, sp, n_round, first, scratch):
     if k < n_round:
         round_block(seg, sp.a, sp.b, sp.static, k, k + 1, scratch.gather, scratch.buffer)
         return scratch.buffer[k] < 0.0
-    done[sp.a[k]] = 0.0
+    done[sp.a[k]] = 0.0  # (its world params are computed here, in the root's frame)
     done[sp.b[k]] = 0.0
-    hit = _general_overlap(k, k + 1, oMi, shapes, sp, seg, world, done, scratch.gather, scratch.buffer)
-    done[sp.a[k]] = 0.0
-    done[sp.b[k]] = 0.0
-    return hit
+    return _general_overlap(k, k + 1, oMi, shapes, sp, seg, world, done, scratch.gather, scratch.buffer)
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -497,9 +495,8 @@ def first_poses(kin_parent: np.ndarray, shape_joint: np.ndarray, sp_a: np.ndarra
     """The fields of :class:`~elcaps.check.layout.FirstPoses`: ``first_joint (J,)``, ``first_shape (S,)``
     bool, the joints (with their ancestors) and shapes of the first :data:`FIRST_ROUND` round pairs and
     :data:`FIRST_GENERAL` general pairs of :func:`config_in_collision`'s order; then the lead stage for
-    shape pair ``lead`` (one of those): ``lead_joint (J,)``, ``lead_shape (S,)`` bool and ``[on, root,
-    lead, n, the n lead joints ascending]`` int64, on only when it poses fewer joints than the first
-    pairs do."""
+    shape pair ``lead`` (one of those): ``[on, root, lead, n, the n lead joints ascending]`` int64, on
+    only when it poses fewer joints than the first pairs do."""
     first_shape = np.zeros(len(shape_joint), dtype=np.bool_)
     first_joint = np.zeros(len(kin_parent), dtype=np.bool_)
     picks = list(range(min(FIRST_ROUND, n_round))) + list(range(n_round, min(n_round + FIRST_GENERAL, len(sp_a))))
@@ -510,10 +507,8 @@ def first_poses(kin_parent: np.ndarray, shape_joint: np.ndarray, sp_a: np.ndarra
             while j >= 0 and not first_joint[j]:
                 first_joint[j] = True
                 j = int(kin_parent[j])
-    lead_joint = np.zeros(len(kin_parent), dtype=np.bool_)
-    lead_shape = np.zeros(len(shape_joint), dtype=np.bool_)
     if lead not in picks:
-        return first_joint, first_shape, lead_joint, lead_shape, np.array([0, -1, 0, 0], dtype=np.int64)
+        return first_joint, first_shape, np.array([0, -1, 0, 0], dtype=np.int64)
 
     def chain(s: int) -> list[int]:
         out, j = [], int(shape_joint[s])
@@ -522,18 +517,12 @@ def first_poses(kin_parent: np.ndarray, shape_joint: np.ndarray, sp_a: np.ndarra
             j = int(kin_parent[j])
         return out
 
-    a, b = int(sp_a[lead]), int(sp_b[lead])
-    chain_a, chain_b = chain(a), chain(b)
+    chain_a, chain_b = chain(int(sp_a[lead])), chain(int(sp_b[lead]))
     common = set(chain_a) & set(chain_b)
     root = max(common) if common else -1  # (parents come before their children)
-    for j in chain_a + chain_b:
-        if j > root:
-            lead_joint[j] = True
-    lead_shape[a] = lead_shape[b] = True
-    on = int(lead_joint.sum() < first_joint.sum())
-    joints = np.flatnonzero(lead_joint)  # (ascending: parents first)
-    return first_joint, first_shape, lead_joint, lead_shape, np.concatenate(
-        [np.array([on, root, lead, len(joints)], dtype=np.int64), joints.astype(np.int64)])
+    joints = sorted({j for j in chain_a + chain_b if j > root})  # (ascending: parents first)
+    on = int(len(joints) < first_joint.sum())
+    return first_joint, first_shape, np.array([on, root, lead, len(joints), *joints], dtype=np.int64)
 
 
 @nb.njit(cache=True)

@@ -88,13 +88,10 @@ class FirstPoses(NamedTuple):
 
     The lead pair (``lead = [on, root, k, n, j_1 … j_n]``, int64) is tested first in the frame of
     ``root``, the deepest joint both its shapes hang from (-1: the world): only the ``n`` joints
-    between ``root`` and the two shapes (``j_1 … j_n`` ascending, the same as ``lead_joint``) and the
-    two shapes (``lead_shape``) are posed."""
+    between ``root`` and the two shapes (``j_1 … j_n`` ascending) and the two shapes are posed."""
 
     joint: np.ndarray  # (J,)
     shape: np.ndarray  # (S,)
-    lead_joint: np.ndarray  # (J,)
-    lead_shape: np.ndarray  # (S,)
     lead: np.ndarray  # (4 + n,) int64: [1 if the lead stage runs, root joint, shape pair index, n, n joints]
 
 

@@ -61,8 +61,8 @@ F_PLACEMENT, F_AXIS, F_SHAPE_LOCAL, F_SEG_LOCAL, F_STATIC, F_CSTATIC = 18, 19, 2
 # bool (one byte each)
 B_NEED_WORLD, B_FIRST_JOINT, B_FIRST_SHAPE = 24, 25, 26
 W_WORK = 27  # float64 scratch (Scratch views)
-B_LEAD_JOINT, B_LEAD_SHAPE, I_LEAD = 28, 29, 30  # FirstPoses' lead stage
-N_SEGMENTS = 31
+I_LEAD = 28  # FirstPoses' lead stage
+N_SEGMENTS = 29
 # META_* scalars
 META_NQ, META_N_ROUND, META_DIRECT, META_N_PAIRS, META_N_BUFFER, META_N_GATHER, META_N_JOINTS = 0, 1, 2, 3, 4, 5, 6
 META_N_SHAPES, META_N_SHAPE_PAIRS = 7, 8
@@ -151,8 +151,7 @@ def _compiled(blob, hdr, meta):
                      _seg_f2(blob, hdr, F_CSTATIC, STATIC_SIZE, k))
     rows = Rows(_seg_u(blob, hdr, I_ROW_A), _seg_u(blob, hdr, I_ROW_B0), _seg_u(blob, hdr, I_ROW_LEN),
                 _seg_u(blob, hdr, I_ROW_OFF), _seg_u(blob, hdr, I_ROW_SLOT))
-    first = FirstPoses(_seg_b(blob, hdr, B_FIRST_JOINT), _seg_b(blob, hdr, B_FIRST_SHAPE),
-                       _seg_b(blob, hdr, B_LEAD_JOINT), _seg_b(blob, hdr, B_LEAD_SHAPE), _seg_i(blob, hdr, I_LEAD))
+    first = FirstPoses(_seg_b(blob, hdr, B_FIRST_JOINT), _seg_b(blob, hdr, B_FIRST_SHAPE), _seg_i(blob, hdr, I_LEAD))
     return Compiled(kin, shapes, sp, csp, rows, first)
 
 
@@ -243,7 +242,6 @@ def pack(checker: Checker) -> np.ndarray:
         F_STATIC: (sp.static, np.float64), F_CSTATIC: (csp.static, np.float64),
         B_NEED_WORLD: (shapes.need_world, np.bool_), B_FIRST_JOINT: (first.joint, np.bool_),
         B_FIRST_SHAPE: (first.shape, np.bool_), W_WORK: (np.zeros(n_work), np.float64),
-        B_LEAD_JOINT: (first.lead_joint, np.bool_), B_LEAD_SHAPE: (first.lead_shape, np.bool_),
         I_LEAD: (first.lead, np.int64)}
     blob = pack_segments([segments[k] for k in range(N_SEGMENTS)])
     init_work(blob)

@@ -56,9 +56,10 @@ from ..shapes import (
 from .ellipse import closest_point_ellipsoid
 from .epa import epa
 from .gjk import gjk, gjk_overlap
-from .newton import axis_start, newton_distance, newton_flat_caps, separation_bound, support_point
+from .newton import axis_start, newton_distance, newton_flat_caps, separation_bound
 from .paper import paper_details
 from .segment import any_perpendicular, axis_segment, point_segment_param, segment_segment_params
+from .support import ShapeData, support_of
 
 SPHERE, CAPSULE, ELLIPSOID, ELLIPTICAL_CAPSULE = 0, 1, 2, 3
 
@@ -365,10 +366,10 @@ def overlap_fast(kind_a, pa, kind_b, pb) -> bool:
             return False
         # the point of each shape deepest towards the other, strictly inside it ⇒ overlap (before Newton,
         # which an overlapping pair can only fail)
-        sx, sy, sz = support_point(pb, -nx, -ny, -nz)
+        sx, sy, sz, _h = support_of(ShapeData(pb, False), -nx, -ny, -nz, -1)
         if _inside(pa, sx, sy, sz):
             return True
-        sx, sy, sz = support_point(pa, nx, ny, nz)
+        sx, sy, sz, _h = support_of(ShapeData(pa, False), nx, ny, nz, -1)
         if _inside(pb, sx, sy, sz):
             return True
         r = newton_distance(pa, pb, nx, ny, nz, 2.0 * s - 1.0, 0.0 < s < 1.0, 1.0 - 2.0 * t,

@@ -74,15 +74,6 @@ def _ell(p, nx, ny, nz):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def support_point(p, nx, ny, nz):
-    """The point of the packed shape ``p`` farthest along ``n`` (any non-zero length): the end of its
-    axis segment on ``n``'s side plus the ellipsoid's support point. -> (x, y, z)."""
-    l2, _sig, ex, ey, ez = _ell(p, nx, ny, nz)
-    h = p[P_HALF] if l2 >= 0.0 else -p[P_HALF]
-    return p[P_CX] + h * p[P_R02] + ex, p[P_CY] + h * p[P_R12] + ey, p[P_CZ] + h * p[P_R22] + ez
-
-
-@njit(cache=True, inline="always", error_model="numpy")
 def _tangent_hess(p, sig, ex, ey, ez, t1x, t1y, t1z, t2x, t2y, t2z):
     """Tangent-plane entries ``(h11, h22, h12)`` of ``De = (M − e eᵀ) / σ``, ``M = R diag(r²) Rᵀ``."""
     u0 = p[P_R00] * t1x + p[P_R10] * t1y + p[P_R20] * t1z

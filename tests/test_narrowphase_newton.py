@@ -18,8 +18,9 @@ from elcaps.geometry.narrowphase.newton import (
     newton_flat_caps,
     separation_bound,
 )
+from elcaps.geometry.narrowphase.penetration import depth_lower_bound
 from elcaps.geometry.shapes import EllipticalCapsule
-from helpers import random_rotation, random_shape
+from helpers import random_rotation, random_shape, sampled_signed_distance
 
 KINDS = ("sphere", "capsule", "ellipsoid", "elliptical_capsule")
 CODE = {"sphere": 0, "capsule": 1, "ellipsoid": 2, "elliptical_capsule": 3}
@@ -45,7 +46,7 @@ def test_newton_equals_gjk_and_is_certified(kind_b, scale):
         ok, nx, ny, nz, sa, act_a, sb, act_b = axis_start(pa, pb)
         if not ok:
             continue
-        r = newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b)
+        r = newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b, False)
         if not r[0]:
             continue
         certified += 1
@@ -60,6 +61,63 @@ def test_newton_equals_gjk_and_is_certified(kind_b, scale):
         d = signed_distance(ka, pa, kb, pb, np.empty(3), np.empty(3), np.empty(3))
         assert abs(d - r[1]) <= 2 * NEWTON_TOL
     assert certified >= 50  # the random pairs are mostly separated: Newton must certify most of them
+
+
+@pytest.mark.parametrize("scale", [0.001, 0.1, 1.0])
+@pytest.mark.parametrize("kind_b", ["sphere", "capsule", "ellipsoid", "elliptical_capsule"])
+def test_newton_penetration_equals_epa_and_is_certified(kind_b, scale):
+    """Overlapping pairs: where signed Newton certifies, it equals EPA within both tolerances, its
+    witnesses lie on the shapes and ``|w_B - w_A|`` is the depth."""
+    rng = np.random.default_rng(int(scale * 1000) + 7 * CODE[kind_b])
+    penetrating = certified = 0
+    for _ in range(120):
+        a = random_shape("elliptical_capsule", rng, scale)
+        b = random_shape(kind_b, rng, scale, center=rng.normal(size=3) * scale * 0.7)
+        ka, pa = a.packed()
+        kb, pb = b.packed()
+        ok, nx, ny, nz, sa, act_a, sb, act_b = axis_start(pa, pb)
+        ref = _gjk_value(ka, pa, kb, pb)
+        if not ok or ref >= 0.0:
+            continue
+        penetrating += 1
+        r = newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b, True)
+        if not r[0]:
+            continue
+        certified += 1
+        assert r[1] < 0.0 and abs(r[1] - ref) <= 1e-9 * max(scale, 1e-2)  # (as the separated pairs)
+        wa, wb = np.array(r[2:5]), np.array(r[5:8])
+        assert abs(np.linalg.norm(wb - wa) + r[1]) <= NEWTON_TOL  # (the gap of the certificate)
+        n = (wa - wb) / np.linalg.norm(wa - wb)  # A towards B: B's deepest point lies behind A's
+        assert separation_bound(pa, pb, *n) <= r[1] + NEWTON_TOL  # (any direction's L is below the distance)
+        assert a.contains(wa[None], 1e-9 * scale)[0] and b.contains(wb[None], 1e-9 * scale)[0]
+        d = signed_distance(ka, pa, kb, pb, np.empty(3), np.empty(3), np.empty(3))
+        assert abs(d - r[1]) <= 3 * NEWTON_TOL
+    assert penetrating >= 20 and certified >= 0.6 * penetrating
+
+
+@pytest.mark.parametrize("kind_b", ["capsule", "ellipsoid", "elliptical_capsule"])
+def test_depth_lower_bound_never_exceeds_the_depth(kind_b):
+    """The tangent-ellipsoid bound holds for any direction and segment parameters, not only at an
+    optimum: against the independent support-sampling reference (whose depth is an upper bound)."""
+    rng = np.random.default_rng(11 + CODE[kind_b])
+    applied = 0
+    for _ in range(60):
+        a = random_shape("elliptical_capsule", rng, 0.1)
+        b = random_shape(kind_b, rng, 0.1, center=rng.normal(size=3) * 0.05)
+        ka, pa = a.packed()
+        kb, pb = b.packed()
+        depth = -sampled_signed_distance(a, b, n=4000, refine=2)
+        wa, wb, normal = np.empty(3), np.empty(3), np.empty(3)
+        _gjk_epa(ka, pa, kb, pb, wa, wb, normal) if ka <= kb else _gjk_epa(kb, pb, ka, pa, wb, wa, normal)
+        normal *= 1.0 if ka <= kb else -1.0  # (A towards B)
+        for k in range(10):  # random directions, and directions near EPA's (where the bound applies)
+            n = rng.normal(size=3) * (1.0 if k < 5 else 0.05) + (0.0 if k < 5 else normal)
+            n /= np.linalg.norm(n)
+            lower = depth_lower_bound(pa, pb, *n, rng.uniform(-1, 1), rng.uniform(-1, 1))
+            if lower >= 0.0:
+                applied += 1
+                assert depth > 0.0 and lower <= depth + 1e-12
+    assert applied >= 15
 
 
 @pytest.mark.parametrize("kind_b", KINDS)

@@ -148,7 +148,7 @@ def newton_value(pa, pb):
     ok, nx, ny, nz, sa, act_a, sb, act_b = axis_start(pa, pb)
     if not ok:
         return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    r = newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b)
+    r = newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b, bool(True))  # noqa: UP018
     if not r[0]:
         r = newton_flat_caps(pa, pb)
     return r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7]
@@ -156,13 +156,18 @@ def newton_value(pa, pb):
 
 @njit(cache=True, error_model="numpy")
 def _general(kind_a, pa, kind_b, pb, wa, wb, normal):
-    """The certified Newton solver (:mod:`.newton`) for separated shapes, else GJK / EPA."""
+    """The certified Newton solver (:mod:`.newton`) for separated shapes and, where its depth bound
+    certifies, overlapping ones; else GJK / EPA."""
     ok, d, wax, way, waz, wbx, wby, wbz = newton_value(pa, pb)
     if ok:
         wa[0], wa[1], wa[2] = wax, way, waz
         wb[0], wb[1], wb[2] = wbx, wby, wbz
-        normal[0], normal[1], normal[2] = (wbx - wax) / d, (wby - way) / d, (wbz - waz) / d
-        return d
+        vx, vy, vz = wbx - wax, wby - way, wbz - waz
+        g = math.sqrt(vx * vx + vy * vy + vz * vz)
+        if g > 0.0:  # (w_B - w_A = d n: the normal from A to B, unit)
+            g = g if d > 0.0 else -g
+            normal[0], normal[1], normal[2] = vx / g, vy / g, vz / g
+            return d
     return _gjk_epa(kind_a, pa, kind_b, pb, wa, wb, normal)
 
 
@@ -312,7 +317,7 @@ def general_value_bounded(kind_a, pa, kind_b, pb, bound) -> float:
                 low = separation_bound(qa, qb, nx, ny, nz)
                 if low > bound:
                     return low
-            r = newton_distance(qa, qb, nx, ny, nz, sa, act_a, sb, act_b)
+            r = newton_distance(qa, qb, nx, ny, nz, sa, act_a, sb, act_b, bool(True))  # noqa: UP018
             if r[0]:
                 return r[1]
             r = newton_flat_caps(qa, qb)
@@ -373,7 +378,7 @@ def overlap_fast(kind_a, pa, kind_b, pb) -> bool:
         if _inside(pb, sx, sy, sz):
             return True
         r = newton_distance(pa, pb, nx, ny, nz, 2.0 * s - 1.0, 0.0 < s < 1.0, 1.0 - 2.0 * t,
-                            0.0 < t < 1.0)
+                            0.0 < t < 1.0, bool(False))  # noqa: UP018
         if r[0]:
             return False
         # Newton's last support points: one strictly inside the other shape ⇒ overlap

@@ -17,7 +17,9 @@ constraint), and returns only when the result is *certified*:
 
 the same duality-gap rule GJK uses. Otherwise (not converged within :data:`NEWTON_MAX_ITER`
 iterations, or ``L`` not positive: the shapes may overlap) it reports failure and the caller runs
-GJK / EPA. All scalar code: no allocation.
+GJK / EPA. All scalar code: no allocation. With ``signed``, overlapping shapes are solved too
+(``max L`` is minus the penetration depth) and certified by :mod:`.penetration`'s lower bound of
+the depth instead of ``U``.
 """
 
 from __future__ import annotations
@@ -48,11 +50,13 @@ from ..shapes import (
     P_R21,
     P_R22,
 )
+from .penetration import depth_lower_bound
 from .segment import axis_segment
 from .segment import segment_segment_params as _seg_params  # (the one segment–segment kernel)
 
 NEWTON_TOL = 1e-11
 NEWTON_MAX_ITER = 12
+PEN_STEP = 1e-4  # last Newton step (radians) below which an overlapping pair's depth bound is tried
 FLAT_CAP = 0.02  # c / min(a, b) below which an end cap counts as flat (see newton_flat_caps)
 
 
@@ -136,7 +140,7 @@ def _apply(nx, ny, nz, sa, act_a, sb, act_b, hla, hlb, a1, a2, wa_, wb_, t1x, t1
 
 
 @njit(cache=True, error_model="numpy")
-def newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b):
+def newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b, signed):
     """Certified distance of separated shapes A, B (16,) from a start direction ``n`` (A → B).
 
     ``sa`` / ``sb``: start segment parameters in [−1, 1] (A's witness ``c_A + h_A s_a z_A``, B's
@@ -145,6 +149,11 @@ def newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b):
     witnesses lie in A and B, ``|w_B − w_A| = distance`` and ``distance − L(n) ≤ NEWTON_TOL``.
     When not ``ok`` the last support points are returned (distance 0): on overlapping shapes
     Newton moves towards the penetration witnesses, which often lie inside the other shape.
+
+    ``signed``: overlapping shapes too. Newton then maximises ``L`` past zero (the multiplier ``λ``
+    negative), and returns ``ok`` with the signed distance ``L(n) < 0`` (a lower bound: the depth is
+    never understated) and the deepest points ``w_A``, ``w_B`` when the tangent-ellipsoid bound
+    (:func:`.penetration.depth_lower_bound`) is within :data:`NEWTON_TOL` of it, as EPA's rule.
     """
     dx, dy, dz = pb[P_CX] - pa[P_CX], pb[P_CY] - pa[P_CY], pb[P_CZ] - pa[P_CZ]
     hla, hlb = pa[P_HALF], pb[P_HALF]
@@ -164,6 +173,7 @@ def newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b):
     a1 = a2 = wa_ = wb_ = 0.0
     t1x = t1y = t1z = t2x = t2y = t2z = 0.0
     wax = way = waz = wbx = wby = wbz = 0.0
+    last_step = np.inf
     for it in range(NEWTON_MAX_ITER):
         l2a, siga, eax, eay, eaz = _ell(pa, nx, ny, nz)
         l2b, sigb, ebx, eby, ebz = _ell(pb, nx, ny, nz)
@@ -196,6 +206,10 @@ def newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b):
         low = nx * dx + ny * dy + nz * dz - hla * abs(l2a) - hlb * abs(l2b) - siga - sigb
         if low > 0.0 and u - low <= NEWTON_TOL:
             return True, u, wax, way, waz, wbx, wby, wbz, it
+        if signed and low < 0.0 and last_step < PEN_STEP:
+            lower = depth_lower_bound(pa, pb, nx, ny, nz, csa, csb)
+            if lower >= 0.0 and -low - lower <= NEWTON_TOL:
+                return True, low, wax, way, waz, wbx, wby, wbz, it
         if low < plow and ((flip_a and not pact_a) or (flip_b and not pact_b)):
             # the step crossed a kink and got worse: redo it from the accepted state with that
             # kink as a constraint (its segment parameter free)
@@ -220,9 +234,10 @@ def newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b):
         ry = dy - hla * sa * zay - hlb * sb * zby - eay - eby
         rz = dz - hla * sa * zaz - hlb * sb * zbz - eaz - ebz
         lam = rx * nx + ry * ny + rz * nz
-        if lam <= 0.0 and it >= 2:
+        if lam <= 0.0 and it >= 2 and not signed:
             return False, 0.0, wax, way, waz, wbx, wby, wbz, it
-        lam = max(lam, 0.0)
+        if not (signed and low < 0.0):
+            lam = max(lam, 0.0)
         t1x, t1y, t1z = _perp(nx, ny, nz)
         t2x, t2y, t2z = ny * t1z - nz * t1y, nz * t1x - nx * t1z, nx * t1y - ny * t1x
         # tangent Hessian K = Tᵀ (De_a + De_b) T + λ I, De = (M − e eᵀ) / σ
@@ -240,6 +255,10 @@ def newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b):
         wa_ = 0.0
         wb_ = 0.0
         det_k = k11 * k22 - k12 * k12
+        if lam < 0.0 and not (det_k > 0.0 and k11 > 0.0):  # far from a penetration optimum: λ = 0 ascends
+            k11 -= lam
+            k22 -= lam
+            det_k = k11 * k22 - k12 * k12
         if det_k <= 0.0:
             return False, 0.0, wax, way, waz, wbx, wby, wbz, it
         idet = 1.0 / det_k
@@ -280,6 +299,7 @@ def newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b):
             a1 = ia11 * r1 + ia12 * r2
             a2 = ia12 * r1 + ia22 * r2
         step = math.sqrt(a1 * a1 + a2 * a2)
+        last_step = step
         if step > 0.5:  # trust region on the sphere
             f = 0.5 / step
             a1 *= f
@@ -332,7 +352,8 @@ def newton_flat_caps(pa, pb):
         zx, zy, zz = p[P_AXIS_X], p[P_AXIS_Y], p[P_AXIS_Z]
         g = 1.0 if zx * dx + zy * dy + zz * dz >= 0.0 else -1.0
         # (bool(False), not False: a literal would compile newton_distance a second time)
-        r = newton_distance(pa, pb, g * zx, g * zy, g * zz, 0.0, bool(False), 0.0, bool(False))  # noqa: UP018
+        no = bool(False)  # noqa: UP018
+        r = newton_distance(pa, pb, g * zx, g * zy, g * zz, 0.0, no, 0.0, no, no)
         if r[0]:
             return r
     return r

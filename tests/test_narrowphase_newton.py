@@ -140,7 +140,7 @@ def test_flat_caps_start(kind_b):
         ref = _gjk_value(ka, pa, kb, pb)
         if ref <= 1e-6:
             continue
-        r = newton_flat_caps(pa, pb)
+        r = newton_flat_caps(pa, pb, False)
         if r[0]:
             rescued += 1
             assert abs(r[1] - ref) <= 1e-9

@@ -150,7 +150,7 @@ def newton_value(pa, pb):
         return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     r = newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b, bool(True))  # noqa: UP018
     if not r[0]:
-        r = newton_flat_caps(pa, pb)
+        r = newton_flat_caps(pa, pb, bool(True))  # noqa: UP018
     return r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7]
 
 
@@ -320,7 +320,7 @@ def general_value_bounded(kind_a, pa, kind_b, pb, bound) -> float:
             r = newton_distance(qa, qb, nx, ny, nz, sa, act_a, sb, act_b, bool(True))  # noqa: UP018
             if r[0]:
                 return r[1]
-            r = newton_flat_caps(qa, qb)
+            r = newton_flat_caps(qa, qb, bool(True))  # noqa: UP018
             if r[0]:
                 return r[1]
             return _value_general(kind_a, _as_tuple(pa), kind_b, _as_tuple(pb), bool(True))  # noqa: UP018

@@ -332,7 +332,7 @@ def axis_start(pa, pb):
 
 
 @njit(cache=True, error_model="numpy")
-def newton_flat_caps(pa, pb):
+def newton_flat_caps(pa, pb, signed):
     """:func:`newton_distance` started on the axis of each nearly flat-capped shape.
 
     An elliptical capsule whose cap height ``c`` is much smaller than ``a, b`` (the fitter makes
@@ -341,7 +341,8 @@ def newton_flat_caps(pa, pb):
     is that close to the axis, and the start from the axes' closest points may not reach it
     within :data:`NEWTON_MAX_ITER` iterations. Started on the axis (pointing from A towards B),
     Newton converges. Tries A's axis, then B's; returns the first certified result, else the last
-    failure (``ok`` False), in the format of :func:`newton_distance`.
+    failure (``ok`` False), in the format of :func:`newton_distance` (``signed`` as there: on a
+    penetrating face contact the deepest direction is as close to the axis).
     """
     dx, dy, dz = pb[P_CX] - pa[P_CX], pb[P_CY] - pa[P_CY], pb[P_CZ] - pa[P_CZ]
     r = (False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0)
@@ -353,7 +354,7 @@ def newton_flat_caps(pa, pb):
         g = 1.0 if zx * dx + zy * dy + zz * dz >= 0.0 else -1.0
         # (bool(False), not False: a literal would compile newton_distance a second time)
         no = bool(False)  # noqa: UP018
-        r = newton_distance(pa, pb, g * zx, g * zy, g * zz, 0.0, no, 0.0, no, no)
+        r = newton_distance(pa, pb, g * zx, g * zy, g * zz, 0.0, no, 0.0, no, signed)
         if r[0]:
             return r
     return r

@@ -12,8 +12,8 @@ the two bounds meet:
   the smallest rotation taking A's support parameter ``u_A = S_A n / |S_A n|`` to the component's own
   (for a segment: the unit vector with ``z·y = s`` at the witness), so that ``c' + E'`` passes through
   ``v`` with the same supporting plane as ``K`` there.
-- With ``L = Σ_C S_C Q_C``, the depth of ``c' + E'`` is ``min_{|u| = 1} |c' + L u|``, a trust-region problem. For any ``μ`` with
-  ``A - μ I`` positive definite (``A = LᵀL``, ``b = Lᵀc'``),
+- With ``L = Σ_C S_C Q_C``, the depth of ``c' + E'`` is ``min_{|u| = 1} |c' + L u|``, a trust-region
+  problem. For any ``μ`` with ``A - μ I`` positive definite (``A = LᵀL``, ``b = Lᵀc'``),
 
       |c' + L u|² >= φ(μ) = μ + |c'|² - bᵀ (A - μ I)⁻¹ b   for every unit u,
 

@@ -199,7 +199,11 @@ def hulls_in_collision_batch(q, kin, shapes, sp, n_round, hull_kin, shared_kin, 
                                   center, radius, gpairs, poff, cdir[t], chint[t], 0.0, work, none)
 
 
-@nb.njit(cache=True, error_model="numpy")
+# parallel=True although nothing in it runs in parallel (it has no prange, and numba's diagnostics
+# find no loop to parallelise, so no thread is launched): numba's parallel pipeline compiles this
+# call tree about 1.4x faster on free configurations (Talos auto fit, hulls: 25 against 35 µs a
+# call; docs/performance.md). The shapes' single kernels gain nothing from it and keep the default.
+@nb.njit(cache=True, parallel=True, error_model="numpy")
 def hulls_single(q, blob, shapes_blob, cdir, chint, margin, out, near):
     """:func:`hulls_in_collision_batch` (``near`` (N, 0)) or :func:`hulls_near_batch` (``near (N, GP)``,
     zeroed by the caller) on the calling thread, for single calls and small batches: no thread launch

@@ -33,17 +33,23 @@ def _gjk_value(ka, pa, kb, pb):
     return _gjk_epa(ka, pa, kb, pb, wa, wb, n)
 
 
+def _random_pair(kind_b, rng, scale, spread):
+    """An elliptical capsule about the origin and a ``kind_b`` shape about ``spread * scale`` away:
+    ``(a, b, ka, pa, kb, pb, axis_start(pa, pb))``."""
+    a = random_shape("elliptical_capsule", rng, scale)
+    b = random_shape(kind_b, rng, scale, center=rng.normal(size=3) * scale * spread)
+    ka, pa = a.packed()
+    kb, pb = b.packed()
+    return a, b, ka, pa, kb, pb, axis_start(pa, pb)
+
+
 @pytest.mark.parametrize("scale", [0.001, 0.1, 1.0])
 @pytest.mark.parametrize("kind_b", ["capsule", "ellipsoid", "elliptical_capsule"])
 def test_newton_equals_gjk_and_is_certified(kind_b, scale):
     rng = np.random.default_rng(int(scale * 1000) + CODE[kind_b])
     certified = 0
     for _ in range(150):
-        a = random_shape("elliptical_capsule", rng, scale)
-        b = random_shape(kind_b, rng, scale, center=rng.normal(size=3) * scale * 1.5)
-        ka, pa = a.packed()
-        kb, pb = b.packed()
-        ok, nx, ny, nz, sa, act_a, sb, act_b = axis_start(pa, pb)
+        a, b, ka, pa, kb, pb, (ok, nx, ny, nz, sa, act_a, sb, act_b) = _random_pair(kind_b, rng, scale, 1.5)
         if not ok:
             continue
         r = newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b, False)
@@ -66,16 +72,12 @@ def test_newton_equals_gjk_and_is_certified(kind_b, scale):
 @pytest.mark.parametrize("scale", [0.001, 0.1, 1.0])
 @pytest.mark.parametrize("kind_b", ["sphere", "capsule", "ellipsoid", "elliptical_capsule"])
 def test_newton_penetration_equals_epa_and_is_certified(kind_b, scale):
-    """Overlapping pairs: where signed Newton certifies, it equals EPA within both tolerances, its
-    witnesses lie on the shapes and ``|w_B - w_A|`` is the depth."""
+    """Overlapping pairs: where signed Newton certifies, it equals EPA (within the separated pairs'
+    tolerance), its witnesses lie on the shapes and ``|w_B - w_A|`` is the depth."""
     rng = np.random.default_rng(int(scale * 1000) + 7 * CODE[kind_b])
     penetrating = certified = 0
     for _ in range(120):
-        a = random_shape("elliptical_capsule", rng, scale)
-        b = random_shape(kind_b, rng, scale, center=rng.normal(size=3) * scale * 0.7)
-        ka, pa = a.packed()
-        kb, pb = b.packed()
-        ok, nx, ny, nz, sa, act_a, sb, act_b = axis_start(pa, pb)
+        a, b, ka, pa, kb, pb, (ok, nx, ny, nz, sa, act_a, sb, act_b) = _random_pair(kind_b, rng, scale, 0.7)
         ref = _gjk_value(ka, pa, kb, pb)
         if not ok or ref >= 0.0:
             continue

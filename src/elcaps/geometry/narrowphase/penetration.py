@@ -22,7 +22,7 @@ the two bounds meet:
 So ``sqrt(φ(μ))`` is a certified lower bound of the depth (when the origin lies inside ``c' + E'``),
 and it is within rounding of Newton's upper bound when Newton has found the deepest direction. Where
 it is not (a local, not global, optimum; ``E'`` thinner than ``K`` somewhere else), the gap stays
-open and the caller runs EPA. Four 3×3 arrays a call, off the separated pairs' path (Newton calls it
+open and the caller runs EPA. Four small arrays a call, off the separated pairs' path (Newton calls it
 only on an overlapping iterate after a step below :data:`.newton.PEN_STEP`).
 """
 

@@ -35,7 +35,12 @@ from numba import njit
 
 from ..shapes import P_A, P_AXIS_X, P_AXIS_Y, P_AXIS_Z, P_B, P_C, P_CX, P_CY, P_CZ, P_HALF, P_ROT
 
-PIVOT_FLOOR = 1e-9  # smallest Cholesky pivot of A - μI, relative to trace(A), that the bound accepts
+# Smallest Cholesky pivot of A - μI, relative to trace(A), that the bound accepts. The solve is
+# backward stable (an error of about 3e-16 trace(A) in A - μI), so bᵀ(A - μI)⁻¹b is off by at most
+# about 3e-16 / PIVOT_FLOOR of itself: 3e-12 here, some 1e-14 m² on shapes of 0.1 m, far inside the
+# 1e-11 m gap of the certificate. (At 1e-9 it could reach 1e-7 m.) The random and Talos overlaps
+# certified at 1e-4 are the same as at 1e-9.
+PIVOT_FLOOR = 1e-4
 
 
 @njit(cache=True, inline="always", error_model="numpy")

@@ -14,7 +14,7 @@ import pytest
 from elcaps.body import BodyModel, LinkShape
 from elcaps.check.checker import Checker
 from elcaps.errors import InvalidValueError, UnknownLinkError, UnsupportedJointError
-from elcaps.geometry.narrowphase.kernels import signed_distance
+from elcaps.geometry.narrowphase.kernels import _gjk_epa
 from elcaps.geometry.shapes import Capsule, Ellipsoid, EllipticalCapsule, Sphere, frame_from_axis
 from elcaps.robot.structure import default_pairs
 
@@ -104,7 +104,8 @@ def _coal_geometry(shape):
 
 def reference_distances(robot, body, q):
     """(P,) per-link-pair distances from shapes posed with Pinocchio's frame placements: coal for
-    sphere/capsule pairs, the narrow phase's scalar kernel for the others."""
+    sphere/capsule pairs, the narrow phase's GJK / EPA for the others (``_gjk_epa``: not the Newton
+    solver nor its depth certificate, which the checker uses)."""
     poses = robot.link_placements(q)
     world = {}
     for ls in body.shapes:
@@ -126,7 +127,7 @@ def reference_distances(robot, body, q):
                 else:
                     ka, pa = sa.packed()
                     kb, pb = sb.packed()
-                    d = signed_distance(ka, pa, kb, pb, wa, wb, n)
+                    d = _gjk_epa(ka, pa, kb, pb, wa, wb, n) if ka <= kb else _gjk_epa(kb, pb, ka, pa, wb, wa, n)
                 best = min(best, d)
         out.append(best)
     return np.array(out)

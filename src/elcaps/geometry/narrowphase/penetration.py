@@ -53,6 +53,16 @@ def _ellipsoid_root(p, S):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _unit_image(S, nx, ny, nz):
+    """``S n / |S n|`` (3 scalars): the support parameter of the ellipsoid ``S(ball)`` along ``n``."""
+    u0 = S[0, 0] * nx + S[0, 1] * ny + S[0, 2] * nz
+    u1 = S[1, 0] * nx + S[1, 1] * ny + S[1, 2] * nz
+    u2 = S[2, 0] * nx + S[2, 1] * ny + S[2, 2] * nz
+    m = 1.0 / math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+    return u0 * m, u1 * m, u2 * m
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _add_rotated(S, x0, x1, x2, y0, y1, y2, L) -> bool:
     """``L += S Q`` with ``Q`` the smallest rotation taking unit ``x`` to unit ``y`` (Rodrigues);
     False (``L`` unchanged) when they are more than 120° apart."""
@@ -105,21 +115,13 @@ def depth_lower_bound(pa, pb, nx, ny, nz, sa, sb) -> float:
     """
     S = np.empty((3, 3))
     L = np.empty((3, 3))
-    _ellipsoid_root(pa, L)  # the reference component: Q = I, parameter ua = S_A n / |S_A n|
-    u0 = L[0, 0] * nx + L[0, 1] * ny + L[0, 2] * nz
-    u1 = L[1, 0] * nx + L[1, 1] * ny + L[1, 2] * nz
-    u2 = L[2, 0] * nx + L[2, 1] * ny + L[2, 2] * nz
-    m = 1.0 / math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
-    u0, u1, u2 = u0 * m, u1 * m, u2 * m
+    _ellipsoid_root(pa, L)  # the reference component: Q = I, parameter u_A = S_A n / |S_A n|
+    u0, u1, u2 = _unit_image(L, nx, ny, nz)
     _ellipsoid_root(pb, S)
-    v0 = S[0, 0] * nx + S[0, 1] * ny + S[0, 2] * nz
-    v1 = S[1, 0] * nx + S[1, 1] * ny + S[1, 2] * nz
-    v2 = S[2, 0] * nx + S[2, 1] * ny + S[2, 2] * nz
-    m = 1.0 / math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
-    if not (_add_rotated(S, u0, u1, u2, v0 * m, v1 * m, v2 * m, L) and _add_segment(pa, sa, u0, u1, u2, S, L)
+    v0, v1, v2 = _unit_image(S, nx, ny, nz)
+    if not (_add_rotated(S, u0, u1, u2, v0, v1, v2, L) and _add_segment(pa, sa, u0, u1, u2, S, L)
             and _add_segment(pb, sb, u0, u1, u2, S, L)):
         return -1.0
-    ua = (u0, u1, u2)
     # E' = L(ball) lies in K - c' (K = B - A, c' = c_B - c_A), and L(-ua) = -(e_A + e_B + h_A s_a z_A + h_B s_b z_B)
     c0 = pb[P_CX] - pa[P_CX]
     c1 = pb[P_CY] - pa[P_CY]
@@ -138,9 +140,9 @@ def depth_lower_bound(pa, pb, nx, ny, nz, sa, sb) -> float:
     if not y0 * y0 + y1 * y1 + y2 * y2 < 1.0:
         return -1.0
     # μ at u* = -u_A: (L u*)·(L u* + c')
-    lu0 = -(L[0, 0] * ua[0] + L[0, 1] * ua[1] + L[0, 2] * ua[2])
-    lu1 = -(L[1, 0] * ua[0] + L[1, 1] * ua[1] + L[1, 2] * ua[2])
-    lu2 = -(L[2, 0] * ua[0] + L[2, 1] * ua[1] + L[2, 2] * ua[2])
+    lu0 = -(L[0, 0] * u0 + L[0, 1] * u1 + L[0, 2] * u2)
+    lu1 = -(L[1, 0] * u0 + L[1, 1] * u1 + L[1, 2] * u2)
+    lu2 = -(L[2, 0] * u0 + L[2, 1] * u1 + L[2, 2] * u2)
     mu = lu0 * (lu0 + c0) + lu1 * (lu1 + c1) + lu2 * (lu2 + c2)
     # M = LᵀL - μI and b = Lᵀc'
     M = np.empty((3, 3))

@@ -44,7 +44,7 @@ import numpy as np
 
 from ..geometry.narrowphase.kernels import general_value_bounded, overlap_fast, paper_collide, signed_distance
 from ..geometry.narrowphase.segment import segment_params_core
-from ..geometry.shapes import P_CENTER, P_HALF, P_ROT, PACKED_SIZE
+from ..geometry.shapes import P_A, P_B, P_C, P_CENTER, P_HALF, P_ROT, PACKED_SIZE
 from ..robot.fk_kernels import joint_placement
 from ..robot.kinematics import joint_placements_one
 from .certificates import OVERLAP, UNDECIDED, cheap_verdict
@@ -192,39 +192,63 @@ def round_block(seg, sp_a, sp_b, static, k0, k1, gather, dist):
 
 
 @nb.njit(cache=True, inline="always")
-def world_shape(s, oMi, shape_joint, shape_local, world):
-    """World packed params ``world[s]`` of shape ``s`` from its joint's placement."""
-    j = shape_joint[s]
-    if j < 0:
-        for k in range(PACKED_SIZE):
-            world[s, k] = shape_local[s, k]
-        return
-    for a in range(3):  # (oMi[j]: [R row-major, t], elcaps.robot.kinematics)
-        m0, m1, m2 = oMi[j, 3 * a], oMi[j, 3 * a + 1], oMi[j, 3 * a + 2]
-        world[s, P_CENTER + a] = (oMi[j, 9 + a] + m0 * shape_local[s, P_CENTER] + m1 * shape_local[s, P_CENTER + 1]
-                                  + m2 * shape_local[s, P_CENTER + 2])
-        for b in range(3):
-            world[s, P_ROT + 3 * a + b] = (m0 * shape_local[s, P_ROT + b] + m1 * shape_local[s, P_ROT + 3 + b]
-                                           + m2 * shape_local[s, P_ROT + 6 + b])
-    for k in range(P_ROT + 9, P_HALF + 1):  # semi-axes and half length: unchanged
-        world[s, k] = shape_local[s, k]
+def _placement(oMi, j):
+    """The 12 floats of joint placement ``oMi[j]`` (``[R row-major, t]``), all loaded before the caller
+    stores anything: a store to a float64 array may alias ``oMi`` for the compiler, which would
+    otherwise reload them after every store (measured: world segments 2.5× slower)."""
+    return (oMi[j, 0], oMi[j, 1], oMi[j, 2], oMi[j, 3], oMi[j, 4], oMi[j, 5], oMi[j, 6], oMi[j, 7], oMi[j, 8],
+            oMi[j, 9], oMi[j, 10], oMi[j, 11])
 
 
 @nb.njit(cache=True, inline="always")
-def world_segment(s, oMi, shape_joint, seg_local, seg):
-    """World segment column ``seg[0:6, s]`` of shape ``s`` from its joint's placement (the body of
+def world_shape(s0, oMi, shape_joint, shape_local, world):
+    """World packed params ``world[s0]`` of shape ``s0`` from its joint's placement."""
+    j = shape_joint[s0]
+    if j < 0:
+        for k in range(PACKED_SIZE):
+            world[s0, k] = shape_local[s0, k]
+        return
+    m0, m1, m2, m3, m4, m5, m6, m7, m8, t0, t1, t2 = _placement(oMi, _U(j))
+    s = _U(s0)
+    x, y, z = shape_local[s, P_CENTER], shape_local[s, P_CENTER + 1], shape_local[s, P_CENTER + 2]
+    r0, r1, r2 = shape_local[s, P_ROT], shape_local[s, P_ROT + 1], shape_local[s, P_ROT + 2]
+    r3, r4, r5 = shape_local[s, P_ROT + 3], shape_local[s, P_ROT + 4], shape_local[s, P_ROT + 5]
+    r6, r7, r8 = shape_local[s, P_ROT + 6], shape_local[s, P_ROT + 7], shape_local[s, P_ROT + 8]
+    ea, eb, ec, eh = shape_local[s, P_A], shape_local[s, P_B], shape_local[s, P_C], shape_local[s, P_HALF]
+    world[s, P_CENTER] = t0 + m0 * x + m1 * y + m2 * z
+    world[s, P_CENTER + 1] = t1 + m3 * x + m4 * y + m5 * z
+    world[s, P_CENTER + 2] = t2 + m6 * x + m7 * y + m8 * z
+    world[s, P_ROT] = m0 * r0 + m1 * r3 + m2 * r6
+    world[s, P_ROT + 1] = m0 * r1 + m1 * r4 + m2 * r7
+    world[s, P_ROT + 2] = m0 * r2 + m1 * r5 + m2 * r8
+    world[s, P_ROT + 3] = m3 * r0 + m4 * r3 + m5 * r6
+    world[s, P_ROT + 4] = m3 * r1 + m4 * r4 + m5 * r7
+    world[s, P_ROT + 5] = m3 * r2 + m4 * r5 + m5 * r8
+    world[s, P_ROT + 6] = m6 * r0 + m7 * r3 + m8 * r6
+    world[s, P_ROT + 7] = m6 * r1 + m7 * r4 + m8 * r7
+    world[s, P_ROT + 8] = m6 * r2 + m7 * r5 + m8 * r8
+    world[s, P_A], world[s, P_B], world[s, P_C], world[s, P_HALF] = ea, eb, ec, eh  # unchanged
+
+
+@nb.njit(cache=True, inline="always")
+def world_segment(s0, oMi, shape_joint, seg_local, seg):
+    """World segment column ``seg[0:6, s0]`` of shape ``s0`` from its joint's placement (the body of
     :func:`world_shapes`)."""
-    j = shape_joint[s]
+    j = shape_joint[s0]
     if j < 0:
         for k in range(SEG_MOVING):
-            seg[k, s] = seg_local[s, k]
-    else:
-        x, y, z = seg_local[s, SEG_P0], seg_local[s, SEG_P0 + 1], seg_local[s, SEG_P0 + 2]
-        u, v, w = seg_local[s, SEG_D], seg_local[s, SEG_D + 1], seg_local[s, SEG_D + 2]
-        for a in range(3):
-            m0, m1, m2 = oMi[j, 3 * a], oMi[j, 3 * a + 1], oMi[j, 3 * a + 2]
-            seg[SEG_P0 + a, s] = oMi[j, 9 + a] + m0 * x + m1 * y + m2 * z
-            seg[SEG_D + a, s] = m0 * u + m1 * v + m2 * w
+            seg[k, s0] = seg_local[s0, k]
+        return
+    m0, m1, m2, m3, m4, m5, m6, m7, m8, t0, t1, t2 = _placement(oMi, _U(j))
+    s = _U(s0)
+    x, y, z = seg_local[s, SEG_P0], seg_local[s, SEG_P0 + 1], seg_local[s, SEG_P0 + 2]
+    u, v, w = seg_local[s, SEG_D], seg_local[s, SEG_D + 1], seg_local[s, SEG_D + 2]
+    seg[SEG_P0, s] = t0 + m0 * x + m1 * y + m2 * z
+    seg[SEG_P0 + 1, s] = t1 + m3 * x + m4 * y + m5 * z
+    seg[SEG_P0 + 2, s] = t2 + m6 * x + m7 * y + m8 * z
+    seg[SEG_D, s] = m0 * u + m1 * v + m2 * w
+    seg[SEG_D + 1, s] = m3 * u + m4 * v + m5 * w
+    seg[SEG_D + 2, s] = m6 * u + m7 * v + m8 * w
 
 
 @nb.njit(cache=True)

@@ -22,6 +22,7 @@ FREE_FLYER, SPHERICAL, TRANSLATION, PLANAR = 12, 13, 14, 15
 MIMIC_REVOLUTE = 16  # rotation of |axis| * q about axis / |axis| (a mimic whose |scaling| != 1)
 
 CHUNK = 256  # configurations per parallel work item
+_U = nb.uint64  # unsigned row indices: no negative-index wraparound
 
 
 def se3_to_flat(m: pin.SE3) -> np.ndarray:
@@ -103,8 +104,9 @@ def joint_placement(q, k, j, parent, code, idx_q, placement, axis, out):
     c = code[j]
     if c == RX or c == RY or c == RZ:
         # aligned revolute: the joint rotation mixes two columns of the placement rotation
-        ca = np.cos(q[k, idx_q[j]])
-        sa = np.sin(q[k, idx_q[j]])
+        x = q[k, _U(idx_q[j])]
+        ca = np.cos(x)
+        sa = np.sin(x)
         p0, p1, p2 = placement[j, 0], placement[j, 1], placement[j, 2]
         p3, p4, p5 = placement[j, 3], placement[j, 4], placement[j, 5]
         p6, p7, p8 = placement[j, 6], placement[j, 7], placement[j, 8]
@@ -141,20 +143,24 @@ def joint_placement(q, k, j, parent, code, idx_q, placement, axis, out):
         out[j, 0], out[j, 1], out[j, 2], out[j, 3], out[j, 4], out[j, 5] = l0, l1, l2, l3, l4, l5
         out[j, 6], out[j, 7], out[j, 8], out[j, 9], out[j, 10], out[j, 11] = l6, l7, l8, l9, l10, l11
     else:
-        m0, m1, m2, m3, m4, m5 = out[p, 0], out[p, 1], out[p, 2], out[p, 3], out[p, 4], out[p, 5]
-        m6, m7, m8, m9, m10, m11 = out[p, 6], out[p, 7], out[p, 8], out[p, 9], out[p, 10], out[p, 11]
-        out[j, 0] = m0 * l0 + m1 * l3 + m2 * l6
-        out[j, 1] = m0 * l1 + m1 * l4 + m2 * l7
-        out[j, 2] = m0 * l2 + m1 * l5 + m2 * l8
-        out[j, 3] = m3 * l0 + m4 * l3 + m5 * l6
-        out[j, 4] = m3 * l1 + m4 * l4 + m5 * l7
-        out[j, 5] = m3 * l2 + m4 * l5 + m5 * l8
-        out[j, 6] = m6 * l0 + m7 * l3 + m8 * l6
-        out[j, 7] = m6 * l1 + m7 * l4 + m8 * l7
-        out[j, 8] = m6 * l2 + m7 * l5 + m8 * l8
-        out[j, 9] = m9 + m0 * l9 + m1 * l10 + m2 * l11
-        out[j, 10] = m10 + m3 * l9 + m4 * l10 + m5 * l11
-        out[j, 11] = m11 + m6 * l9 + m7 * l10 + m8 * l11
+        pu = _U(p)  # (unsigned: no negative-index wraparound)
+        m0, m1, m2, m3, m4, m5 = out[pu, 0], out[pu, 1], out[pu, 2], out[pu, 3], out[pu, 4], out[pu, 5]
+        m6, m7, m8, m9, m10, m11 = out[pu, 6], out[pu, 7], out[pu, 8], out[pu, 9], out[pu, 10], out[pu, 11]
+        # (every product is computed before the first store: a store to ``out`` could alias the loads)
+        o0 = m0 * l0 + m1 * l3 + m2 * l6
+        o1 = m0 * l1 + m1 * l4 + m2 * l7
+        o2 = m0 * l2 + m1 * l5 + m2 * l8
+        o3 = m3 * l0 + m4 * l3 + m5 * l6
+        o4 = m3 * l1 + m4 * l4 + m5 * l7
+        o5 = m3 * l2 + m4 * l5 + m5 * l8
+        o6 = m6 * l0 + m7 * l3 + m8 * l6
+        o7 = m6 * l1 + m7 * l4 + m8 * l7
+        o8 = m6 * l2 + m7 * l5 + m8 * l8
+        o9 = m9 + m0 * l9 + m1 * l10 + m2 * l11
+        o10 = m10 + m3 * l9 + m4 * l10 + m5 * l11
+        o11 = m11 + m6 * l9 + m7 * l10 + m8 * l11
+        out[j, 0], out[j, 1], out[j, 2], out[j, 3], out[j, 4], out[j, 5] = o0, o1, o2, o3, o4, o5
+        out[j, 6], out[j, 7], out[j, 8], out[j, 9], out[j, 10], out[j, 11] = o6, o7, o8, o9, o10, o11
 
 
 @nb.njit(cache=True)

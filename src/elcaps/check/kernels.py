@@ -438,33 +438,55 @@ def config_in_collision_paper(q, i, kin, shapes, sp, scratch):
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
-def _lead_overlap(q, i, kin, shapes, sp, n_round, first, scratch):
-    """Whether the lead pair (``first.lead``) overlaps at ``q[i]``, posed in the frame of its root joint:
-    only the joints below the root on the way to its two shapes. A signed distance does not depend on
-    the frame; the placements written here are overwritten by the caller's world poses (the first
-    joints contain the lead joints and the root), and the caller marks every shape's world params
-    not done after it."""
-    oMi, world, seg, done = scratch.oMi, scratch.world, scratch.seg, scratch.done
-    lead = first.lead
+def _pose_lead(q, i, parent, code, idx_q, placement, axis, shape_joint, seg_local, sp_a, sp_b, lead, oMi, seg):
+    """The lead pair's two world segments at ``q[i]`` in the frame of its root joint (``lead``:
+    ``FirstPoses.lead``): only the joints below the root on the way to its two shapes."""
     root, k = lead[1], lead[2]
     if root >= 0:
         for c in range(12):
             oMi[root, c] = 0.0
         oMi[root, 0] = oMi[root, 4] = oMi[root, 8] = 1.0
     for t in range(lead[3]):  # the lead joints, parents first
-        joint_placement(q, i, lead[4 + t], kin.parent, kin.code, kin.idx_q, kin.placement, kin.axis, oMi)
-    world_segment(sp.a[k], oMi, shapes.joint, shapes.segment, seg)
-    world_segment(sp.b[k], oMi, shapes.joint, shapes.segment, seg)
+        joint_placement(q, i, lead[4 + t], parent, code, idx_q, placement, axis, oMi)
+    world_segment(sp_a[k], oMi, shape_joint, seg_local, seg)
+    world_segment(sp_b[k], oMi, shape_joint, seg_local, seg)
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def lead_round_overlap(q, i, parent, code, idx_q, placement, axis, shape_joint, seg_local, sp_a, sp_b, static, lead,
+                       oMi, seg, gather, buf):
+    """Whether the lead pair, a round one (``lead[2] < n_round``), overlaps at ``q[i]`` (:func:`_pose_lead`,
+    then :func:`round_block`), on the arrays themselves rather than the named tuples that hold them: a
+    kernel that unpacks the tuples pays for it on every call, more than this test costs (measured on
+    the Talos capsule fit, one thread: 0.15 against 0.29 µs a configuration)."""
+    _pose_lead(q, i, parent, code, idx_q, placement, axis, shape_joint, seg_local, sp_a, sp_b, lead, oMi, seg)
+    k = lead[2]
+    round_block(seg, sp_a, sp_b, static, k, k + 1, gather, buf)
+    return buf[k] < 0.0
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def _lead_overlap(q, i, kin, shapes, sp, n_round, first, scratch):
+    """Whether the lead pair (``first.lead``) overlaps at ``q[i]``, posed in the frame of its root joint
+    (:func:`_pose_lead`). A signed distance does not depend on the frame; the placements written here
+    are overwritten by the caller's world poses (the first joints contain the lead joints and the
+    root), and the caller marks every shape's world params not done after it."""
+    oMi, world, seg, done = scratch.oMi, scratch.world, scratch.seg, scratch.done
+    lead = first.lead
+    k = lead[2]
     if k < n_round:
-        round_block(seg, sp.a, sp.b, sp.static, k, k + 1, scratch.gather, scratch.buffer)
-        return scratch.buffer[k] < 0.0
+        return lead_round_overlap(q, i, kin.parent, kin.code, kin.idx_q, kin.placement, kin.axis, shapes.joint,
+                                  shapes.segment, sp.a, sp.b, sp.static, lead, oMi, seg, scratch.gather,
+                                  scratch.buffer)
+    _pose_lead(q, i, kin.parent, kin.code, kin.idx_q, kin.placement, kin.axis, shapes.joint, shapes.segment, sp.a,
+               sp.b, lead, oMi, seg)
     done[sp.a[k]] = 0.0  # (its world params are computed here, in the root's frame)
     done[sp.b[k]] = 0.0
     return _general_overlap(k, k + 1, oMi, shapes, sp, seg, world, done, scratch.gather, scratch.buffer)
 
 
 @nb.njit(cache=True, error_model="numpy")
-def config_in_collision(q, i, kin, shapes, sp, n_round, first, scratch):
+def config_in_collision(q, i, kin, shapes, sp, n_round, first, scratch, test_lead):
     """Whether some shape pair overlaps (signed distance < 0) at ``q[i]``.
 
     Stops at the first overlap found. The pairs come in the checker's collision order (a greedy
@@ -478,11 +500,12 @@ def config_in_collision(q, i, kin, shapes, sp, n_round, first, scratch):
     the kinematics. The round-pair distances are those of
     :func:`config_distances`, bit for bit (the lead pair's, in its root's frame, only up to rounding:
     it can add an overlap by a few ulps, the world-frame test that follows never misses one).
+    ``test_lead`` False: the caller has tested the lead pair already (:func:`in_collision_range`).
     """
     oMi, world, seg, gather, rdist, done = (scratch.oMi, scratch.world, scratch.seg, scratch.gather, scratch.buffer,
                                             scratch.done)
     sp_a, sp_b, static = sp.a, sp.b, sp.static
-    if first.lead[0] != 0 and _lead_overlap(q, i, kin, shapes, sp, n_round, first, scratch):
+    if test_lead and first.lead[0] != 0 and _lead_overlap(q, i, kin, shapes, sp, n_round, first, scratch):
         return True
     for s in range(shapes.joint.shape[0]):
         done[s] = 0.0  # world params of general shapes: computed when a pair needs them
@@ -595,13 +618,31 @@ def distances_serial(q, kin, shapes, sp, rows, direct, cutoff, use_cutoff, out):
         config_distances(q, k, kin, shapes, sp, rows, direct, cutoff, use_cutoff, scratch, out)
 
 
+@nb.njit(cache=True, error_model="numpy")
+def in_collision_range(q, k0, k1, kin, shapes, sp, n_round, first, scratch, out):
+    """``out[k]``: :func:`config_in_collision` of ``q[k]`` for ``k0 <= k < k1``. A round lead pair is
+    tested first by :func:`lead_round_overlap` on the arrays unpacked once for the whole range, so
+    that a configuration it decides never pays for unpacking the named tuples (on the Talos capsule
+    fit, where it decides every random configuration: 0.15 against 0.57 µs a configuration)."""
+    lead = first.lead
+    round_lead = lead[0] != 0 and lead[2] < n_round
+    parent, code, idx_q, placement, axis = kin.parent, kin.code, kin.idx_q, kin.placement, kin.axis
+    shape_joint, seg_local, sp_a, sp_b, static = shapes.joint, shapes.segment, sp.a, sp.b, sp.static
+    oMi, seg, gather, buf = scratch.oMi, scratch.seg, scratch.gather, scratch.buffer
+    for k in range(k0, k1):
+        if round_lead and lead_round_overlap(q, k, parent, code, idx_q, placement, axis, shape_joint, seg_local, sp_a,
+                                             sp_b, static, lead, oMi, seg, gather, buf):
+            out[k] = True
+        else:
+            out[k] = config_in_collision(q, k, kin, shapes, sp, n_round, first, scratch, not round_lead)
+
+
 @nb.njit(cache=True, parallel=True)
 def _in_collision_batch(q, kin, shapes, sp, n_round, first, out, chunk):
     n = q.shape[0]
     for c in nb.prange((n + chunk - 1) // chunk):
         scratch = _scratch(kin, shapes, n_round, max(n_round, sp.a.shape[0]))
-        for k in range(c * chunk, min(n, (c + 1) * chunk)):
-            out[k] = config_in_collision(q, k, kin, shapes, sp, n_round, first, scratch)
+        in_collision_range(q, c * chunk, min(n, (c + 1) * chunk), kin, shapes, sp, n_round, first, scratch, out)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -615,9 +656,8 @@ def _in_collision_batch_paper(q, kin, shapes, sp, out, chunk):
 
 @nb.njit(cache=True)
 def _in_collision_serial(q, kin, shapes, sp, n_round, first, out):
-    scratch = _scratch(kin, shapes, n_round, max(n_round, sp.a.shape[0]))
-    for k in range(q.shape[0]):
-        out[k] = config_in_collision(q, k, kin, shapes, sp, n_round, first, scratch)
+    in_collision_range(q, 0, q.shape[0], kin, shapes, sp, n_round, first,
+                       _scratch(kin, shapes, n_round, max(n_round, sp.a.shape[0])), out)
 
 
 @nb.njit(cache=True)

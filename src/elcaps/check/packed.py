@@ -304,12 +304,13 @@ def single_in_collision(q, blob):
     data = _compiled(blob, hdr, meta)
     n_round = meta[META_N_ROUND]
     scratch = _scratch(blob, hdr, meta)
+    if data.first.lead[0] != 0 and K._lead_overlap(Q, 0, data.kin, data.shapes, data.collision_pairs, n_round,
+                                                  data.first, scratch):
+        return HIT
     if meta[META_N_SHAPE_PAIRS] >= LARGE_PAIRS:
-        if data.first.lead[0] != 0 and K._lead_overlap(Q, 0, data.kin, data.shapes, data.collision_pairs, n_round,
-                                                      data.first, scratch):
-            return HIT
         scratch = _fresh_scratch(data, meta)
-    hit = K.config_in_collision(Q, 0, data.kin, data.shapes, data.collision_pairs, n_round, data.first, scratch)
+    hit = K.config_in_collision(Q, 0, data.kin, data.shapes, data.collision_pairs, n_round, data.first, scratch,
+                                bool(False))  # noqa: UP018 (a value, not a literal: one specialisation)
     return HIT if hit else FREE
 
 
@@ -368,10 +369,8 @@ def packed_in_collision(q, blob, validate, out):
         return code
     hdr, meta = _header(blob)
     data = _compiled(blob, hdr, meta)
-    scratch = _fresh_scratch(data, meta)
-    for k in range(q.shape[0]):
-        out[k] = K.config_in_collision(q, k, data.kin, data.shapes, data.collision_pairs, meta[META_N_ROUND],
-                                       data.first, scratch)
+    K.in_collision_range(q, 0, q.shape[0], data.kin, data.shapes, data.collision_pairs, meta[META_N_ROUND], data.first,
+                         _fresh_scratch(data, meta), out)
     return OK
 
 

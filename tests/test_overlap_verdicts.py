@@ -56,3 +56,33 @@ def test_bounding_balls_contain_the_shapes():
             for d in rng.normal(size=(200, 3)):
                 far = shape.support(d / np.linalg.norm(d))  # the shape's farthest point along d
                 assert np.linalg.norm(far - ball[:3, s]) <= ball[3, s] + 1e-12
+
+
+@pytest.mark.parametrize("flat", [False, True])
+@pytest.mark.parametrize("kind_b", ["ellipsoid", "elliptical_capsule"])
+@pytest.mark.parametrize("kind_a", ["ellipsoid", "elliptical_capsule"])
+def test_support_and_reach_certificates_only_claim_real_overlaps(kind_a, kind_b, flat):
+    """Each point certificate alone (a support point inside the other shape, the two ellipsoids reaching
+    each other) is checked where it fires: the signed distance is negative. Flat shapes (the fitter's
+    caps: one semi-axis 1e-7 m) and near-contact placements included; each certificate fires often."""
+    from elcaps.check.certificates import _reach_across, _support_inside
+    from elcaps.geometry.shapes import EllipticalCapsule
+
+    rng = np.random.default_rng([29, KINDS.index(kind_a), KINDS.index(kind_b), int(flat)])
+    fired = {"support": 0, "reach": 0}
+    for _ in range(400):
+        a = random_shape(kind_a, rng, 0.1)
+        b = random_shape(kind_b, rng, 0.1, center=a.packed()[1][:3] + rng.normal(size=3) * 0.1)
+        if flat:
+            p = b.packed()[1]
+            b = EllipticalCapsule(p[:3], p[3:12].reshape(3, 3), p[12], p[13], 1e-7, 2 * p[15])
+        pa, pb = a.packed()[1], b.packed()[1]
+        n = pb[:3] - pa[:3]
+        d = distance(a, b).distance
+        if _support_inside(pa, pb, *n) or _support_inside(pb, pa, *(-n)):
+            fired["support"] += 1
+            assert d < 0.0, (a, b, d)
+        if _reach_across(pa, pb, *n):
+            fired["reach"] += 1
+            assert d < 0.0, (a, b, d)
+    assert fired["support"] >= 20 and fired["reach"] >= 10, fired

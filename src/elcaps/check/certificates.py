@@ -10,7 +10,12 @@ certificates follow, each exact up to a relative 1e-9 (1e-12 for the balls) kept
 - **a separating plane** (:func:`cheap_verdict`): normal to the centres' offset, then to the offset of
   the axis segments' closest points, judged by the support functions;
 - **an interior point** (:func:`cheap_verdict`): each of those closest points lies on its own shape's
-  axis, so inside it; if it is inside the other shape too, the shapes overlap.
+  axis, so inside it; if it is inside the other shape too, the shapes overlap; so do they if the two
+  shapes' ellipsoids centred at those points reach each other along the line between them
+  (:func:`_reach_across`), or if one shape's support point towards the other (along the closest
+  points' offset, then the centres') is inside the other (:func:`_support_inside`). On the Talos
+  auto fit's lead pair (torso_2–arm_right_2, 20,000 random configurations) these certify 87 % of the
+  configurations, and GJK is left 7 % (55 % with the two interior points alone).
 
 Used by the exact tier's filter (:mod:`elcaps.check.overlap`) and the checker's ``in_collision``
 (:func:`elcaps.check.kernels._general_overlap`); ``tests/test_overlap_verdicts.py`` checks them against
@@ -109,10 +114,11 @@ def cheap_verdict(seg, a, b, wa, wb) -> int:
     """What cheap tests say of shapes ``a``, ``b`` (``seg`` columns, world params ``wa``, ``wb``):
     :data:`APART` if a plane separates them (tried normal to the centres' offset, then along the offset
     of their axis segments' closest points: approximate closest points are fine, any normal gives a
-    certified answer); :data:`OVERLAP` if one of those closest points, which lies on its own shape's
-    axis and so inside that shape, lies inside the other shape too; else :data:`UNDECIDED`."""
-    if _apart_along(wa, wb, wb[P_CENTER] - wa[P_CENTER], wb[P_CENTER + 1] - wa[P_CENTER + 1],
-                    wb[P_CENTER + 2] - wa[P_CENTER + 2]):
+    certified answer); :data:`OVERLAP` if a point of one shape is inside the other (the closest points,
+    which lie on their own shape's axis; the points the two ellipsoids reach along their offset; the
+    support points: see the module notes); else :data:`UNDECIDED`."""
+    cx, cy, cz = wb[P_CENTER] - wa[P_CENTER], wb[P_CENTER + 1] - wa[P_CENTER + 1], wb[P_CENTER + 2] - wa[P_CENTER + 2]
+    if _apart_along(wa, wb, cx, cy, cz):
         return APART
     dax, day, daz = seg[SEG_D, a], seg[SEG_D + 1, a], seg[SEG_D + 2, a]
     dbx, dby, dbz = seg[SEG_D, b], seg[SEG_D + 1, b], seg[SEG_D + 2, b]
@@ -130,9 +136,56 @@ def cheap_verdict(seg, a, b, wa, wb) -> int:
     pbx, pby, pbz = seg[SEG_P0, b] + u * dbx, seg[SEG_P0 + 1, b] + u * dby, seg[SEG_P0 + 2, b] + u * dbz
     if _apart_along(wa, wb, pbx - pax, pby - pay, pbz - paz):
         return APART
-    if _inside(wb, pax, pay, paz) or _inside(wa, pbx, pby, pbz):
+    nx, ny, nz = pbx - pax, pby - pay, pbz - paz
+    if (_inside(wb, pax, pay, paz) or _inside(wa, pbx, pby, pbz) or _reach_across(wa, wb, nx, ny, nz)
+            or _support_inside(wa, wb, nx, ny, nz) or _support_inside(wb, wa, -nx, -ny, -nz)
+            or _support_inside(wa, wb, cx, cy, cz) or _support_inside(wb, wa, -cx, -cy, -cz)):
         return OVERLAP
     return UNDECIDED
+
+
+@nb.njit(cache=True, inline="always")
+def _ellipsoid_norm(w, nx, ny, nz) -> float:
+    """``|diag(a, b, c)⁻¹ Rᵀ n|`` of the packed shape ``w``: ``|n|`` over the ellipsoid's radius along ``n``."""
+    ux = w[P_ROT] * nx + w[P_ROT + 3] * ny + w[P_ROT + 6] * nz
+    uy = w[P_ROT + 1] * nx + w[P_ROT + 4] * ny + w[P_ROT + 7] * nz
+    uz = w[P_ROT + 2] * nx + w[P_ROT + 5] * ny + w[P_ROT + 8] * nz
+    return math.sqrt((ux / w[P_A]) ** 2 + (uy / w[P_B]) ** 2 + (uz / w[P_C]) ** 2)
+
+
+@nb.njit(cache=True, inline="always")
+def _support_inside(wa, wb, nx, ny, nz) -> bool:
+    """Whether ``a``'s support point in direction ``n`` (its farthest point along ``n``: the end of its axis
+    segment on that side plus its ellipsoid's support point, drawn in by the relative margin
+    :data:`INSIDE_MARGIN`) is inside ``b``: a point of both."""
+    ux = wa[P_ROT] * nx + wa[P_ROT + 3] * ny + wa[P_ROT + 6] * nz
+    uy = wa[P_ROT + 1] * nx + wa[P_ROT + 4] * ny + wa[P_ROT + 7] * nz
+    uz = wa[P_ROT + 2] * nx + wa[P_ROT + 5] * ny + wa[P_ROT + 8] * nz
+    ex, ey, ez = wa[P_A] * ux, wa[P_B] * uy, wa[P_C] * uz
+    norm = math.sqrt(ex * ex + ey * ey + ez * ez)
+    if norm == 0.0:
+        return False
+    f = (1.0 - INSIDE_MARGIN) / norm
+    vx, vy = f * wa[P_A] * ex, f * wa[P_B] * ey  # the ellipsoid's support point, in a's frame
+    vz = f * wa[P_C] * ez + (wa[P_HALF] if uz >= 0.0 else -wa[P_HALF])
+    x = wa[P_CENTER] + wa[P_ROT] * vx + wa[P_ROT + 1] * vy + wa[P_ROT + 2] * vz
+    y = wa[P_CENTER + 1] + wa[P_ROT + 3] * vx + wa[P_ROT + 4] * vy + wa[P_ROT + 5] * vz
+    z = wa[P_CENTER + 2] + wa[P_ROT + 6] * vx + wa[P_ROT + 7] * vy + wa[P_ROT + 8] * vz
+    return _inside(wb, x, y, z)
+
+
+@nb.njit(cache=True, inline="always")
+def _reach_across(wa, wb, nx, ny, nz) -> bool:
+    """Whether the shapes overlap on the line from a point ``p_a`` of ``a``'s axis to a point ``p_b = p_a + n``
+    of ``b``'s: each shape contains its ellipsoid centred at any point of its axis, so ``a`` reaches
+    ``|n| / |D_a⁻¹ R_aᵀ n|`` from ``p_a`` towards ``p_b`` and ``b`` likewise back; if the two reaches add
+    up to more than ``|n|`` (with the relative margin :data:`INSIDE_MARGIN`), a point between them is
+    inside both. ``n = 0``: ``p_a`` is on both axes."""
+    qa = _ellipsoid_norm(wa, nx, ny, nz)
+    qb = _ellipsoid_norm(wb, nx, ny, nz)
+    if qa == 0.0 or qb == 0.0:
+        return nx == 0.0 and ny == 0.0 and nz == 0.0
+    return 1.0 / qa + 1.0 / qb > 1.0 + INSIDE_MARGIN
 
 
 __all__ = ["APART", "INSIDE_MARGIN", "OVERLAP", "UNDECIDED", "ball_buffer", "balls_apart", "cheap_verdict",

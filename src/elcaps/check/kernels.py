@@ -402,23 +402,31 @@ def _general_overlap(k0, k1, oMi, shapes, sp, seg, world, done, gather, gap):
             dz = seg[SEG_P0 + 2, a] + 0.5 * seg[SEG_D + 2, a] - seg[SEG_P0 + 2, b] - 0.5 * seg[SEG_D + 2, b]
             if dx * dx + dy * dy + dz * dz >= balls[k] * balls[k]:
                 continue  # bounding balls apart
-        axis = segment_distance(seg, a, b)
-        if axis - seg[SEG_R_OUTER, a] - seg[SEG_R_OUTER, b] >= 0.0:
-            continue  # outer capsules apart
-        if axis - seg[SEG_R_INNER, a] - seg[SEG_R_INNER, b] < 0.0:
-            return True  # inner capsules overlap
-        if done[a] == 0.0:
-            world_shape(a, oMi, shapes.joint, shapes.local, world)
-            done[a] = 1.0
-        if done[b] == 0.0:
-            world_shape(b, oMi, shapes.joint, shapes.local, world)
-            done[b] = 1.0
-        verdict = cheap_verdict(seg, a, b, world[a], world[b])
-        if verdict == OVERLAP:
-            return True
-        if verdict == UNDECIDED and overlap_fast(shapes.kind[a], world[a], shapes.kind[b], world[b]):
+        if _general_pair_overlap(a, b, oMi, shapes.joint, shapes.local, shapes.kind, seg, world, done):
             return True
     return False
+
+
+@nb.njit(cache=True, error_model="numpy")  # (not inlined: one compiled copy serves every caller)
+def _general_pair_overlap(a, b, oMi, shape_joint, shape_local, shape_kind, seg, world, done):
+    """Whether general shapes ``a``, ``b`` overlap, once their bounding balls are known to meet: the outer and
+    inner capsules, a separating plane or an interior point
+    (:func:`elcaps.check.certificates.cheap_verdict`), then ``overlap_fast``; world params lazily (``done``)."""
+    axis = segment_distance(seg, a, b)
+    if axis - seg[SEG_R_OUTER, a] - seg[SEG_R_OUTER, b] >= 0.0:
+        return False  # outer capsules apart
+    if axis - seg[SEG_R_INNER, a] - seg[SEG_R_INNER, b] < 0.0:
+        return True  # inner capsules overlap
+    if done[a] == 0.0:
+        world_shape(a, oMi, shape_joint, shape_local, world)
+        done[a] = 1.0
+    if done[b] == 0.0:
+        world_shape(b, oMi, shape_joint, shape_local, world)
+        done[b] = 1.0
+    verdict = cheap_verdict(seg, a, b, world[a], world[b])
+    if verdict != UNDECIDED:
+        return verdict == OVERLAP
+    return overlap_fast(shape_kind[a], world[a], shape_kind[b], world[b])
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -437,7 +445,7 @@ def config_in_collision_paper(q, i, kin, shapes, sp, scratch):
     return False
 
 
-@nb.njit(cache=True, error_model="numpy", inline="always")
+@nb.njit(cache=True, error_model="numpy")  # (not inlined: arrays only; one compiled copy of the kinematics)
 def _pose_lead(q, i, parent, code, idx_q, placement, axis, shape_joint, seg_local, sp_a, sp_b, lead, oMi, seg):
     """The lead pair's two world segments at ``q[i]`` in the frame of its root joint (``lead``:
     ``FirstPoses.lead``): only the joints below the root on the way to its two shapes."""
@@ -465,6 +473,29 @@ def lead_round_overlap(q, i, parent, code, idx_q, placement, axis, shape_joint, 
     return buf[k] < 0.0
 
 
+@nb.njit(cache=True, error_model="numpy")  # (not inlined: arrays only, so a call costs little)
+def lead_general_overlap(q, i, parent, code, idx_q, placement, axis, shape_joint, seg_local, shape_local, shape_kind,
+                         sp_a, sp_b, balls, lead, oMi, seg, world, done):
+    """Whether the lead pair, a general one (``lead[2] >= n_round``), overlaps at ``q[i]``: the tests of
+    :func:`_general_overlap` for that one pair, posed by :func:`_pose_lead`, on the arrays themselves (as
+    :func:`lead_round_overlap`). ``balls``: ``sp.static[STATIC_BALLS]``. Its shapes' world params are
+    computed in the root's frame and marked not done again."""
+    _pose_lead(q, i, parent, code, idx_q, placement, axis, shape_joint, seg_local, sp_a, sp_b, lead, oMi, seg)
+    k = lead[2]
+    a, b = sp_a[k], sp_b[k]
+    dx = seg[SEG_P0, a] + 0.5 * seg[SEG_D, a] - seg[SEG_P0, b] - 0.5 * seg[SEG_D, b]
+    dy = seg[SEG_P0 + 1, a] + 0.5 * seg[SEG_D + 1, a] - seg[SEG_P0 + 1, b] - 0.5 * seg[SEG_D + 1, b]
+    dz = seg[SEG_P0 + 2, a] + 0.5 * seg[SEG_D + 2, a] - seg[SEG_P0 + 2, b] - 0.5 * seg[SEG_D + 2, b]
+    if dx * dx + dy * dy + dz * dz >= balls[k] * balls[k]:
+        return False  # bounding balls apart
+    done[a] = 0.0
+    done[b] = 0.0
+    hit = _general_pair_overlap(a, b, oMi, shape_joint, shape_local, shape_kind, seg, world, done)
+    done[a] = 0.0  # (in the root's frame)
+    done[b] = 0.0
+    return hit
+
+
 @nb.njit(cache=True, error_model="numpy", inline="always")
 def _lead_overlap(q, i, kin, shapes, sp, n_round, first, scratch):
     """Whether the lead pair (``first.lead``) overlaps at ``q[i]``, posed in the frame of its root joint
@@ -478,11 +509,9 @@ def _lead_overlap(q, i, kin, shapes, sp, n_round, first, scratch):
         return lead_round_overlap(q, i, kin.parent, kin.code, kin.idx_q, kin.placement, kin.axis, shapes.joint,
                                   shapes.segment, sp.a, sp.b, sp.static, lead, oMi, seg, scratch.gather,
                                   scratch.buffer)
-    _pose_lead(q, i, kin.parent, kin.code, kin.idx_q, kin.placement, kin.axis, shapes.joint, shapes.segment, sp.a,
-               sp.b, lead, oMi, seg)
-    done[sp.a[k]] = 0.0  # (its world params are computed here, in the root's frame)
-    done[sp.b[k]] = 0.0
-    return _general_overlap(k, k + 1, oMi, shapes, sp, seg, world, done, scratch.gather, scratch.buffer)
+    return lead_general_overlap(q, i, kin.parent, kin.code, kin.idx_q, kin.placement, kin.axis, shapes.joint,
+                                shapes.segment, shapes.local, shapes.kind, sp.a, sp.b, sp.static[STATIC_BALLS], lead,
+                                oMi, seg, world, done)
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -620,21 +649,30 @@ def distances_serial(q, kin, shapes, sp, rows, direct, cutoff, use_cutoff, out):
 
 @nb.njit(cache=True, error_model="numpy")
 def in_collision_range(q, k0, k1, kin, shapes, sp, n_round, first, scratch, out):
-    """``out[k]``: :func:`config_in_collision` of ``q[k]`` for ``k0 <= k < k1``. A round lead pair is
-    tested first by :func:`lead_round_overlap` on the arrays unpacked once for the whole range, so
-    that a configuration it decides never pays for unpacking the named tuples (on the Talos capsule
-    fit, where it decides every random configuration: 0.15 against 0.57 µs a configuration)."""
+    """``out[k]``: :func:`config_in_collision` of ``q[k]`` for ``k0 <= k < k1``. The lead pair is tested
+    first by :func:`lead_round_overlap` or :func:`lead_general_overlap` on the arrays unpacked once for
+    the whole range, so that a configuration it decides never pays for unpacking the named tuples (on
+    the Talos capsule fit, where it decides every random configuration: 0.15 against 0.57 µs a
+    configuration)."""
     lead = first.lead
-    round_lead = lead[0] != 0 and lead[2] < n_round
+    on = lead[0] != 0
+    round_lead = lead[2] < n_round
     parent, code, idx_q, placement, axis = kin.parent, kin.code, kin.idx_q, kin.placement, kin.axis
-    shape_joint, seg_local, sp_a, sp_b, static = shapes.joint, shapes.segment, sp.a, sp.b, sp.static
-    oMi, seg, gather, buf = scratch.oMi, scratch.seg, scratch.gather, scratch.buffer
+    shape_joint, seg_local, shape_local, shape_kind = shapes.joint, shapes.segment, shapes.local, shapes.kind
+    sp_a, sp_b, static = sp.a, sp.b, sp.static
+    balls = static[STATIC_BALLS]
+    oMi, world, seg, gather, buf, done = scratch.oMi, scratch.world, scratch.seg, scratch.gather, scratch.buffer, \
+        scratch.done
     for k in range(k0, k1):
-        if round_lead and lead_round_overlap(q, k, parent, code, idx_q, placement, axis, shape_joint, seg_local, sp_a,
-                                             sp_b, static, lead, oMi, seg, gather, buf):
-            out[k] = True
+        if not on:
+            hit = False
+        elif round_lead:
+            hit = lead_round_overlap(q, k, parent, code, idx_q, placement, axis, shape_joint, seg_local, sp_a, sp_b,
+                                     static, lead, oMi, seg, gather, buf)
         else:
-            out[k] = config_in_collision(q, k, kin, shapes, sp, n_round, first, scratch, not round_lead)
+            hit = lead_general_overlap(q, k, parent, code, idx_q, placement, axis, shape_joint, seg_local,
+                                       shape_local, shape_kind, sp_a, sp_b, balls, lead, oMi, seg, world, done)
+        out[k] = hit or config_in_collision(q, k, kin, shapes, sp, n_round, first, scratch, bool(False))  # noqa: UP018
 
 
 @nb.njit(cache=True, parallel=True)

@@ -30,31 +30,21 @@ from ..robot.kinematics import joint_placements_one
 from .certificates import OVERLAP, UNDECIDED, ball_buffer, balls_apart, cheap_verdict, pose_balls
 from .exact.kernels import hull_pair_near, placement_buffer
 from .hulls_packed import pack_hulls, unpack
-from .kernels import CHUNK, _pose, _scratch, round_block, segment_distance, world_shape
+from .kernels import CHUNK, _general_pair_overlap, _pose, _scratch, round_block, segment_distance, world_shape
 from .layout import SEG_R_INNER, SEG_R_OUTER, KinArrays, Scratch, ShapePairs
 from .packed import OK, check_rows
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
 def _shape_pair_close(k, a, b, n_round, shape_kind, shape_joint, shape_local, oMi, world, seg, done, ball) -> bool:
-    """Whether shape pair ``k`` (shapes ``a``, ``b``) overlaps (the test of :func:`config_flags`, cutoff 0)."""
+    """Whether shape pair ``k`` (shapes ``a``, ``b``) overlaps (the test of :func:`config_flags`, cutoff 0):
+    round pairs by their axis segments, general ones by the checker's per-pair test
+    (:func:`elcaps.check.kernels._general_pair_overlap`)."""
     if balls_apart(ball, a, b, 0.0):
         return False
-    axis = segment_distance(seg, a, b)
-    if axis - seg[SEG_R_OUTER, a] - seg[SEG_R_OUTER, b] >= 0.0:
-        return False  # outer capsules apart
-    if k < n_round or axis - seg[SEG_R_INNER, a] - seg[SEG_R_INNER, b] < 0.0:
-        return True  # round shapes (exact), or inner capsules overlap
-    if done[a] == 0.0:
-        world_shape(a, oMi, shape_joint, shape_local, world)
-        done[a] = 1.0
-    if done[b] == 0.0:
-        world_shape(b, oMi, shape_joint, shape_local, world)
-        done[b] = 1.0
-    verdict = cheap_verdict(seg, a, b, world[a], world[b])
-    if verdict != UNDECIDED:
-        return verdict == OVERLAP
-    return overlap_fast(shape_kind[a], world[a], shape_kind[b], world[b])
+    if k < n_round:  # round shapes: exact
+        return segment_distance(seg, a, b) - seg[SEG_R_OUTER, a] - seg[SEG_R_OUTER, b] < 0.0
+    return _general_pair_overlap(a, b, oMi, shape_joint, shape_local, shape_kind, seg, world, done)
 
 
 @nb.njit(cache=True, inline="always")

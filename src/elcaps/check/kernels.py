@@ -515,12 +515,12 @@ def _lead_overlap(q, i, kin, shapes, sp, n_round, first, scratch):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def config_in_collision(q, i, kin, shapes, sp, n_round, first, scratch, test_lead):
+def config_in_collision(q, i, kin, shapes, sp, n_round, first, scratch):
     """Whether some shape pair overlaps (signed distance < 0) at ``q[i]``.
 
     Stops at the first overlap found. The pairs come in the checker's collision order (a greedy
     cover of sampled configurations: :func:`elcaps.check.order.greedy_cover`). The lead pair goes
-    first, posed in its root joint's frame (:func:`_lead_overlap`; where that poses fewer joints); then
+    first, posed in its root joint's frame by the caller (:func:`_lead_overlap`; where that poses fewer joints); then
     the first :data:`FIRST_ROUND` round pairs and the first
     :data:`FIRST_GENERAL` general pairs are tested before the poses of the other joints and shapes
     are computed (the rest of the round pairs then go by blocks of :data:`BLOCK`).
@@ -529,13 +529,11 @@ def config_in_collision(q, i, kin, shapes, sp, n_round, first, scratch, test_lea
     the kinematics. The round-pair distances are those of
     :func:`config_distances`, bit for bit (the lead pair's, in its root's frame, only up to rounding:
     it can add an overlap by a few ulps, the world-frame test that follows never misses one).
-    ``test_lead`` False: the caller has tested the lead pair already (:func:`in_collision_range`).
+    The caller has tested the lead pair already (:func:`in_collision_range`, the packed single call).
     """
     oMi, world, seg, gather, rdist, done = (scratch.oMi, scratch.world, scratch.seg, scratch.gather, scratch.buffer,
                                             scratch.done)
     sp_a, sp_b, static = sp.a, sp.b, sp.static
-    if test_lead and first.lead[0] != 0 and _lead_overlap(q, i, kin, shapes, sp, n_round, first, scratch):
-        return True
     for s in range(shapes.joint.shape[0]):
         done[s] = 0.0  # world params of general shapes: computed when a pair needs them
     # (bool(...), int(...): flags and indices typed as values, not literals, so that one compiled
@@ -672,7 +670,7 @@ def in_collision_range(q, k0, k1, kin, shapes, sp, n_round, first, scratch, out)
         else:
             hit = lead_general_overlap(q, k, parent, code, idx_q, placement, axis, shape_joint, seg_local,
                                        shape_local, shape_kind, sp_a, sp_b, balls, lead, oMi, seg, world, done)
-        out[k] = hit or config_in_collision(q, k, kin, shapes, sp, n_round, first, scratch, bool(False))  # noqa: UP018
+        out[k] = hit or config_in_collision(q, k, kin, shapes, sp, n_round, first, scratch)
 
 
 @nb.njit(cache=True, parallel=True)

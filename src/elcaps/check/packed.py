@@ -309,8 +309,7 @@ def single_in_collision(q, blob):
         return HIT
     if meta[META_N_SHAPE_PAIRS] >= LARGE_PAIRS:
         scratch = _fresh_scratch(data, meta)
-    hit = K.config_in_collision(Q, 0, data.kin, data.shapes, data.collision_pairs, n_round, data.first, scratch,
-                                bool(False))  # noqa: UP018 (a value, not a literal: one specialisation)
+    hit = K.config_in_collision(Q, 0, data.kin, data.shapes, data.collision_pairs, n_round, data.first, scratch)
     return HIT if hit else FREE
 
 

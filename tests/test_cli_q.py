@@ -126,6 +126,29 @@ def test_cli_check_state_and_errors_are_one_line(capsys):
     assert status == 2 and "panda_joint9" in err and "panda_joint1" in err
 
 
+def test_cli_check_warns_once_for_coordinates_outside_the_joint_limits(load_cached, capsys):
+    robot = load_cached("panda")
+    model = robot.model  # reference: Pinocchio's own limits and joint indexing
+    j = model.getJointId("panda_joint4")
+    i = model.joints[j].idx_q
+    q = robot.neutral()
+    q[i] = model.upperPositionLimit[i] + 0.5
+    q[i + 1] = model.lowerPositionLimit[i + 1] - 0.1
+    assert robot.outside_limits(q).tolist() == [k in (i, i + 1) for k in range(robot.nq)]
+    assert robot.joint_of_coordinate(i) == "panda_joint4"
+    status, out, err = _run(["check", "panda", "--model", "shipped", "--q", ",".join(map(repr, q.tolist()))], capsys)
+    warnings = [line for line in err.splitlines() if "outside the limits" in line]
+    assert status == 0 and out.strip().splitlines()[-1].startswith("1 configuration, ")
+    assert len(warnings) == 1 and f"q[{i}]" in warnings[0] and "panda_joint4" in warnings[0]
+    assert "1 more coordinate outside" in warnings[0]
+    inside = robot.random_configurations(1, seed=4)[0]  # within the limits: no warning
+    status, _, err = _run(["check", "panda", "--model", "shipped", "--q", ",".join(map(repr, inside.tolist()))],
+                          capsys)
+    assert status == 0 and "outside the limits" not in err
+    status, _, err = _run(["check", "panda", "--model", "shipped", "--random", "3"], capsys)
+    assert status == 0 and "outside the limits" not in err
+
+
 def test_cli_render_takes_joint_tokens(tmp_path, capsys):
     out = tmp_path / "p.png"
     status, _, _ = _run(["render", "panda", "--model", "shipped", "-o", str(out), "--q", "panda_joint4=-2.0"], capsys)

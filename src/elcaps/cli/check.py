@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 import numpy as np
 
@@ -74,6 +75,8 @@ def run(args: argparse.Namespace) -> int:
     if q is None:
         q = robot.random_configurations(5 if args.random is None else args.random, seed=args.seed)
     q, _ = robot.check_configurations(q)  # bad input fails before any fitting
+    if args.random is None:
+        warn_outside_limits(robot, q)
     body = body_from_args(args, robot, hint=True)
     pairs, source = active_pairs(robot, body, args)
     if sorted(pairs) != sorted(map(tuple, body.pairs)):
@@ -104,6 +107,20 @@ def run(args: argparse.Namespace) -> int:
     print(format_table(rows))
     print(summary_line(checker, d, hit))
     return 0
+
+
+def warn_outside_limits(robot, q: np.ndarray) -> None:
+    """One line on stderr when given configurations ``q (N, nq)`` leave the joint limits: they are
+    still checked (the shapes do not depend on the limits), but a planner would not reach them."""
+    outside = robot.outside_limits(q)
+    if not outside.any():
+        return
+    k, i = (int(v) for v in np.argwhere(outside)[0])
+    more = int(outside.sum()) - 1
+    print(f"elcaps check: warning: configuration {k}: q[{i}] = {q[k, i]:.6g} is outside the limits "
+          f"[{robot.lower[i]:.6g}, {robot.upper[i]:.6g}] of {robot.joint_of_coordinate(i)}"
+          + (f" ({more} more coordinate{'s' * (more != 1)} outside)" if more else "")
+          + "; checked anyway", file=sys.stderr)
 
 
 def summary_line(checker, d: np.ndarray, hit: np.ndarray) -> str:

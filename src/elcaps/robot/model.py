@@ -134,6 +134,24 @@ class Robot:
             raise InvalidValueError("reference configuration", name, "one of: " + (", ".join(refs) or "(none)"))
         return refs[name]
 
+    def outside_limits(self, q: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+        """Which coordinates of ``q`` (nq,) or (N, nq) lie outside the joint limits by more than ``tol``.
+
+        Returns the same shape as ``q``, bool. Coordinates without limits (±inf) are never outside.
+        The checker does not enforce limits (a configuration outside them is still checked, as coal
+        and Pinocchio do); this is for callers that want to warn, as ``elcaps check`` does.
+        """
+        Q = np.asarray(q, dtype=np.float64)
+        return (Q < self.lower - tol) | (Q > self.upper + tol)
+
+    def joint_of_coordinate(self, i: int) -> str:
+        """Name of the joint that owns configuration coordinate ``q[i]``."""
+        model = self.model
+        for j in range(1, model.njoints):
+            if model.joints[j].idx_q <= i < model.joints[j].idx_q + model.joints[j].nq:
+                return str(model.names[j])
+        raise InvalidValueError("configuration coordinate", i, f"an index in [0, {self.nq})")
+
     def random_configurations(self, n: int, seed: int = 0) -> np.ndarray:
         """(n, nq) configurations drawn uniformly within the joint limits.
 

@@ -47,7 +47,7 @@ from ..geometry.narrowphase.segment import segment_params_core
 from ..geometry.shapes import P_A, P_B, P_C, P_CENTER, P_HALF, P_ROT, PACKED_SIZE
 from ..robot.fk_kernels import joint_placement
 from ..robot.kinematics import joint_placements_one
-from .certificates import OVERLAP, UNDECIDED, cheap_verdict
+from .certificates import APART, OVERLAP, UNDECIDED, cheap_verdict
 from .layout import (
     GATHER_DA,
     GATHER_DB,
@@ -410,23 +410,40 @@ def _general_overlap(k0, k1, oMi, shapes, sp, seg, world, done, gather, gap):
 @nb.njit(cache=True, error_model="numpy")  # (not inlined: one compiled copy serves every caller)
 def _general_pair_overlap(a, b, oMi, shape_joint, shape_local, shape_kind, seg, world, done):
     """Whether general shapes ``a``, ``b`` overlap, once their bounding balls are known to meet: the outer and
-    inner capsules, a separating plane or an interior point
+    inner capsules (:func:`capsules_verdict`), a separating plane or an interior point
     (:func:`elcaps.check.certificates.cheap_verdict`), then ``overlap_fast``; world params lazily (``done``)."""
+    by_capsules = capsules_verdict(seg, a, b, 0.0)
+    if by_capsules != UNDECIDED:
+        return by_capsules == OVERLAP
+    world_pair(a, b, oMi, shape_joint, shape_local, world, done)
+    verdict = cheap_verdict(seg, a, b, world[a], world[b])
+    if verdict != UNDECIDED:
+        return verdict == OVERLAP
+    return overlap_fast(shape_kind[a], world[a], shape_kind[b], world[b])
+
+
+@nb.njit(cache=True, inline="always")
+def capsules_verdict(seg, a, b, cutoff):
+    """Shapes ``a``, ``b`` by their outer and inner capsules against ``cutoff`` (0: overlap): ``OVERLAP``
+    when the inner ones are closer than it, ``APART`` when the outer ones are not, else
+    ``UNDECIDED`` (the codes of :func:`~elcaps.check.certificates.cheap_verdict`)."""
     axis = segment_distance(seg, a, b)
-    if axis - seg[SEG_R_OUTER, a] - seg[SEG_R_OUTER, b] >= 0.0:
-        return False  # outer capsules apart
-    if axis - seg[SEG_R_INNER, a] - seg[SEG_R_INNER, b] < 0.0:
-        return True  # inner capsules overlap
+    if axis - seg[SEG_R_OUTER, a] - seg[SEG_R_OUTER, b] >= cutoff:
+        return APART
+    if axis - seg[SEG_R_INNER, a] - seg[SEG_R_INNER, b] < cutoff:
+        return OVERLAP
+    return UNDECIDED
+
+
+@nb.njit(cache=True, inline="always")
+def world_pair(a, b, oMi, shape_joint, shape_local, world, done):
+    """World params of shapes ``a`` and ``b`` (:func:`world_shape`), each unless ``done`` marks it."""
     if done[a] == 0.0:
         world_shape(a, oMi, shape_joint, shape_local, world)
         done[a] = 1.0
     if done[b] == 0.0:
         world_shape(b, oMi, shape_joint, shape_local, world)
         done[b] = 1.0
-    verdict = cheap_verdict(seg, a, b, world[a], world[b])
-    if verdict != UNDECIDED:
-        return verdict == OVERLAP
-    return overlap_fast(shape_kind[a], world[a], shape_kind[b], world[b])
 
 
 @nb.njit(cache=True, error_model="numpy")

@@ -25,13 +25,22 @@ from typing import Any, NamedTuple, cast
 import numba as nb
 import numpy as np
 
-from ..geometry.narrowphase.kernels import general_value_bounded, overlap_fast
+from ..geometry.narrowphase.kernels import general_value_bounded
 from ..robot.kinematics import joint_placements_one
-from .certificates import OVERLAP, UNDECIDED, ball_buffer, balls_apart, cheap_verdict, pose_balls
+from .certificates import OVERLAP, UNDECIDED, ball_buffer, balls_apart, pose_balls
 from .exact.kernels import hull_pair_near, placement_buffer
 from .hulls_packed import pack_hulls, unpack
-from .kernels import CHUNK, _general_pair_overlap, _pose, _scratch, round_block, segment_distance, world_shape
-from .layout import SEG_R_INNER, SEG_R_OUTER, KinArrays, Scratch, ShapePairs
+from .kernels import (
+    CHUNK,
+    _general_pair_overlap,
+    _pose,
+    _scratch,
+    capsules_verdict,
+    round_block,
+    segment_distance,
+    world_pair,
+)
+from .layout import SEG_R_OUTER, KinArrays, Scratch, ShapePairs
 from .packed import OK, check_rows
 
 
@@ -339,24 +348,15 @@ def config_flags(q, i, kin, shapes, sp, n_round, cutoff, scratch, ball, out):
         b = sp_b[k]
         if balls_apart(ball, a, b, cutoff):
             continue
-        axis = segment_distance(seg, a, b)
-        if axis - seg[SEG_R_OUTER, a] - seg[SEG_R_OUTER, b] >= cutoff:
-            continue  # outer capsules apart
-        if axis - seg[SEG_R_INNER, a] - seg[SEG_R_INNER, b] < cutoff:
-            out[i, p] = True  # inner capsules within the cutoff
-            continue
-        if done[a] == 0.0:
-            world_shape(a, oMi, shape_joint, shape_local, world)
-            done[a] = 1.0
-        if done[b] == 0.0:
-            world_shape(b, oMi, shape_joint, shape_local, world)
-            done[b] = 1.0
         if cutoff == 0.0:
-            verdict = cheap_verdict(seg, a, b, world[a], world[b])
-            out[i, p] = (verdict == OVERLAP if verdict != UNDECIDED
-                         else overlap_fast(shape_kind[a], world[a], shape_kind[b], world[b]))
-        else:
-            out[i, p] = general_value_bounded(shape_kind[a], world[a], shape_kind[b], world[b], cutoff) < cutoff
+            out[i, p] = _general_pair_overlap(a, b, oMi, shape_joint, shape_local, shape_kind, seg, world, done)
+            continue
+        by_capsules = capsules_verdict(seg, a, b, cutoff)
+        if by_capsules != UNDECIDED:
+            out[i, p] = by_capsules == OVERLAP  # inner capsules within the cutoff, or outer ones beyond it
+            continue
+        world_pair(a, b, oMi, shape_joint, shape_local, world, done)
+        out[i, p] = general_value_bounded(shape_kind[a], world[a], shape_kind[b], world[b], cutoff) < cutoff
 
 
 @nb.njit(cache=True, parallel=True)

@@ -302,11 +302,9 @@ def config_distances(q, i, kin, shapes, sp, rows, direct, cutoff, use_cutoff, sc
     else:
         for p in range(out.shape[1]):
             out[i, p] = np.inf
-        for k in range(n_round):
+        for k in range(n_round):  # (a min, not a branch: which shape pair is closest is a coin toss)
             p = sp_pair[k]
-            d = rowbuf[row_index[k]]
-            if d < out[i, p]:
-                out[i, p] = d
+            out[i, p] = min(out[i, p], rowbuf[row_index[k]])
     lower = rowbuf  # (the round pairs' values are in out[i] by now)
     k1 = n_round
     while k1 < sp_a.shape[0]:  # general shape pairs, one link pair (a contiguous run) at a time

@@ -477,15 +477,16 @@ def _pose_lead(q, i, parent, code, idx_q, placement, axis, shape_joint, seg_loca
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
 def lead_round_overlap(q, i, parent, code, idx_q, placement, axis, shape_joint, seg_local, sp_a, sp_b, static, lead,
-                       oMi, seg, gather, buf):
+                       oMi, seg):
     """Whether the lead pair, a round one (``lead[2] < n_round``), overlaps at ``q[i]`` (:func:`_pose_lead`,
-    then :func:`round_block`), on the arrays themselves rather than the named tuples that hold them: a
-    kernel that unpacks the tuples pays for it on every call, more than this test costs (measured on
-    the Talos capsule fit, one thread: 0.15 against 0.29 µs a configuration)."""
+    then its axis segments' distance against the radii: :func:`round_block`'s arithmetic for one pair,
+    without its gather, 0.07 µs a configuration on the Talos capsule fit), on the arrays themselves rather
+    than the named tuples that hold them: a kernel that unpacks the tuples pays for it on every call,
+    more than this test costs (measured on the Talos capsule fit, one thread: 0.15 against 0.29 µs a
+    configuration)."""
     _pose_lead(q, i, parent, code, idx_q, placement, axis, shape_joint, seg_local, sp_a, sp_b, lead, oMi, seg)
     k = lead[2]
-    round_block(seg, sp_a, sp_b, static, k, k + 1, gather, buf)
-    return buf[k] < 0.0
+    return segment_distance(seg, sp_a[k], sp_b[k]) - static[STATIC_R_OUTER, k] < 0.0
 
 
 @nb.njit(cache=True, error_model="numpy")  # (not inlined: arrays only, so a call costs little)
@@ -522,8 +523,7 @@ def _lead_overlap(q, i, kin, shapes, sp, n_round, first, scratch):
     k = lead[2]
     if k < n_round:
         return lead_round_overlap(q, i, kin.parent, kin.code, kin.idx_q, kin.placement, kin.axis, shapes.joint,
-                                  shapes.segment, sp.a, sp.b, sp.static, lead, oMi, seg, scratch.gather,
-                                  scratch.buffer)
+                                  shapes.segment, sp.a, sp.b, sp.static, lead, oMi, seg)
     return lead_general_overlap(q, i, kin.parent, kin.code, kin.idx_q, kin.placement, kin.axis, shapes.joint,
                                 shapes.segment, shapes.local, shapes.kind, sp.a, sp.b, sp.static[STATIC_BALLS], lead,
                                 oMi, seg, world, done)
@@ -674,14 +674,13 @@ def in_collision_range(q, k0, k1, kin, shapes, sp, n_round, first, scratch, out)
     shape_joint, seg_local, shape_local, shape_kind = shapes.joint, shapes.segment, shapes.local, shapes.kind
     sp_a, sp_b, static = sp.a, sp.b, sp.static
     balls = static[STATIC_BALLS]
-    oMi, world, seg, gather, buf, done = scratch.oMi, scratch.world, scratch.seg, scratch.gather, scratch.buffer, \
-        scratch.done
+    oMi, world, seg, done = scratch.oMi, scratch.world, scratch.seg, scratch.done
     for k in range(k0, k1):
         if not on:
             hit = False
         elif round_lead:
             hit = lead_round_overlap(q, k, parent, code, idx_q, placement, axis, shape_joint, seg_local, sp_a, sp_b,
-                                     static, lead, oMi, seg, gather, buf)
+                                     static, lead, oMi, seg)
         else:
             hit = lead_general_overlap(q, k, parent, code, idx_q, placement, axis, shape_joint, seg_local,
                                        shape_local, shape_kind, sp_a, sp_b, balls, lead, oMi, seg, world, done)

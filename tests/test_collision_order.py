@@ -20,6 +20,7 @@ import pytest
 
 from elcaps.body import BodyModel
 from elcaps.check.checker import Checker
+from elcaps.check.kernels import FIRST_GENERAL, FIRST_ROUND, ONE_PASS_SHARE
 from elcaps.check.order import greedy_cover
 from elcaps.fitting import fit
 from elcaps.robot.files import shipped_model_path
@@ -81,7 +82,22 @@ def test_lead_pair_frame_and_verdicts(request, name):
     assert j == root or root == -1
     np.testing.assert_array_equal(first.lead[4:], np.flatnonzero(want))
     assert n == want.sum()
-    assert on == int(want.sum() < first.joint.sum())
+    # the first stage's joints: the first pairs' (with their ancestors), or every joint where those are
+    # at least ONE_PASS_SHARE of them (then first.joint is empty and in_collision scans in one pass)
+    need = np.zeros(len(parent), dtype=bool)
+    sp = plan.collision_pairs
+    n_round = plan.n_round
+    for kk in [*range(min(FIRST_ROUND, n_round)), *range(n_round, min(n_round + FIRST_GENERAL, len(sp.a)))]:
+        for s in (sp.a[kk], sp.b[kk]):
+            j = int(shape_joint[s])
+            while j >= 0:
+                need[j] = True
+                j = int(parent[j])
+    one_pass = need.sum() >= ONE_PASS_SHARE * len(parent)
+    assert len(first.joint) == (0 if one_pass else len(parent))
+    if not one_pass:
+        np.testing.assert_array_equal(first.joint, need)
+    assert on == int(want.sum() < (len(parent) if one_pass else need.sum()))
     Q = robot.random_configurations(600, seed=31)
     for scale_pairs in (body.pairs, body.pairs[: max(1, len(body.pairs) // 3)]):
         checker = Checker(robot, dataclasses.replace(body, pairs=scale_pairs))

@@ -340,6 +340,7 @@ def config_distances(q, i, kin, shapes, sp, rows, direct, cutoff, use_cutoff, sc
 
 
 BLOCK = 64  # round pairs tested between two early-stop checks
+ONE_PASS_SHARE = 0.75  # first pairs' share of the joints from which in_collision poses all at once
 BALL_PASS = 16  # general pairs from which _general_overlap tests their bounding balls in a loop of their own
 BALL_BLOCK = 256  # general pairs per such loop
 
@@ -541,7 +542,8 @@ def config_in_collision(q, i, kin, shapes, sp, n_round, first, scratch):
     are computed (the rest of the round pairs then go by blocks of :data:`BLOCK`).
     ``first`` (:class:`~elcaps.check.layout.FirstPoses`) marks the joints and shapes those pairs need
     (built once by the checker), so a configuration that collides there costs only their part of
-    the kinematics. The round-pair distances are those of
+    the kinematics. Where those are most of the joints (empty ``first.joint``, :func:`first_poses`),
+    everything is posed at once and every pair tested in one pass. The round-pair distances are those of
     :func:`config_distances`, bit for bit (the lead pair's, in its root's frame, only up to rounding:
     it can add an overlap by a few ulps, the world-frame test that follows never misses one).
     The caller has tested the lead pair already (:func:`in_collision_range`, the packed single call).
@@ -551,6 +553,12 @@ def config_in_collision(q, i, kin, shapes, sp, n_round, first, scratch):
     sp_a, sp_b, static = sp.a, sp.b, sp.static
     for s in range(shapes.joint.shape[0]):
         done[s] = 0.0  # world params of general shapes: computed when a pair needs them
+    if first.joint.shape[0] == 0:  # one pass: every joint and shape, then every pair
+        _pose(q, i, kin, shapes, oMi, world, seg, True)
+        if _round_overlap(seg, sp_a, sp_b, static, 0, n_round, gather, rdist):
+            return True
+        return n_round < sp_a.shape[0] and _general_overlap(n_round, sp_a.shape[0], oMi, shapes, sp, seg, world,
+                                                            done, gather, rdist)
     # (bool(...), int(...): flags and indices typed as values, not literals, so that one compiled
     # specialisation of each callee serves both phases)
     joint_placements_one(q, i, kin.parent, kin.code, kin.idx_q, kin.placement, kin.axis, oMi, first.joint,
@@ -569,23 +577,40 @@ def config_in_collision(q, i, kin, shapes, sp, n_round, first, scratch):
                          bool(False))  # noqa: UP018
     world_shapes(oMi, shapes.joint, shapes.local, shapes.segment, shapes.need_world, world, seg, bool(True),  # noqa: UP018
                  first.shape, bool(False))  # noqa: UP018
-    for k0 in range(FIRST_ROUND, n_round, BLOCK):
-        k1 = min(k0 + BLOCK, n_round)
+    if _round_overlap(seg, sp_a, sp_b, static, k1, n_round, gather, rdist):
+        return True
+    return g1 < sp_a.shape[0] and _general_overlap(g1, sp_a.shape[0], oMi, shapes, sp, seg, world, done, gather,
+                                                  rdist)
+
+
+@nb.njit(cache=True, inline="always")
+def _round_overlap(seg, sp_a, sp_b, static, k0, k1, gather, rdist):
+    """Whether some round pair ``k0 <= k < k1`` overlaps, by blocks of :data:`BLOCK` (one call when they fit
+    in one: measured 0.25 µs a configuration faster on panda than the loop)."""
+    if k1 - k0 <= BLOCK:
         round_block(seg, sp_a, sp_b, static, k0, k1, gather, rdist)
         for k in range(k0, k1):
             if rdist[k] < 0.0:
                 return True
-    return g1 < sp_a.shape[0] and _general_overlap(g1, sp_a.shape[0], oMi, shapes, sp, seg, world, done, gather,
-                                                  rdist)
+        return False
+    for b0 in range(k0, k1, BLOCK):
+        b1 = min(b0 + BLOCK, k1)
+        round_block(seg, sp_a, sp_b, static, b0, b1, gather, rdist)
+        for k in range(b0, b1):
+            if rdist[k] < 0.0:
+                return True
+    return False
 
 
 def first_poses(kin_parent: np.ndarray, shape_joint: np.ndarray, sp_a: np.ndarray, sp_b: np.ndarray,
                 n_round: int, lead: int = 0) -> tuple[np.ndarray, ...]:
     """The fields of :class:`~elcaps.check.layout.FirstPoses`: ``first_joint (J,)``, ``first_shape (S,)``
     bool, the joints (with their ancestors) and shapes of the first :data:`FIRST_ROUND` round pairs and
-    :data:`FIRST_GENERAL` general pairs of :func:`config_in_collision`'s order; then the lead stage for
-    shape pair ``lead`` (one of those): ``[on, root, lead, n, the n lead joints ascending]`` int64, on
-    only when it poses fewer joints than the first pairs do."""
+    :data:`FIRST_GENERAL` general pairs of :func:`config_in_collision`'s order, or both empty (one pass)
+    where those are at least :data:`ONE_PASS_SHARE` of the joints: splitting the scan there costs more
+    than it saves (panda, 7 of 9 joints: 1.18 µs against 0.87 µs a configuration, one thread); then the
+    lead stage for shape pair ``lead`` (one of those): ``[on, root, lead, n, the n lead joints
+    ascending]`` int64, on only when it poses fewer joints than the scan's first stage does."""
     first_shape = np.zeros(len(shape_joint), dtype=np.bool_)
     first_joint = np.zeros(len(kin_parent), dtype=np.bool_)
     picks = list(range(min(FIRST_ROUND, n_round))) + list(range(n_round, min(n_round + FIRST_GENERAL, len(sp_a))))
@@ -596,6 +621,10 @@ def first_poses(kin_parent: np.ndarray, shape_joint: np.ndarray, sp_a: np.ndarra
             while j >= 0 and not first_joint[j]:
                 first_joint[j] = True
                 j = int(kin_parent[j])
+    n_first = int(first_joint.sum())
+    if n_first >= ONE_PASS_SHARE * len(kin_parent):
+        first_joint, first_shape = first_joint[:0], first_shape[:0]
+        n_first = len(kin_parent)
     if lead not in picks:
         return first_joint, first_shape, np.array([0, -1, 0, 0], dtype=np.int64)
 
@@ -610,7 +639,7 @@ def first_poses(kin_parent: np.ndarray, shape_joint: np.ndarray, sp_a: np.ndarra
     common = set(chain_a) & set(chain_b)
     root = max(common) if common else -1  # (parents come before their children)
     joints = sorted({j for j in chain_a + chain_b if j > root})  # (ascending: parents first)
-    on = int(len(joints) < first_joint.sum())
+    on = int(len(joints) < n_first)
     return first_joint, first_shape, np.array([on, root, lead, len(joints), *joints], dtype=np.int64)
 
 

@@ -90,8 +90,8 @@ class FirstPoses(NamedTuple):
     ``root``, the deepest joint both its shapes hang from (-1: the world): only the ``n`` joints
     between ``root`` and the two shapes (``j_1 … j_n`` ascending) and the two shapes are posed."""
 
-    joint: np.ndarray  # (J,)
-    shape: np.ndarray  # (S,)
+    joint: np.ndarray  # (J,), or (0,): in_collision poses every joint at once (kernels.first_poses)
+    shape: np.ndarray  # (S,), or (0,) with joint
     lead: np.ndarray  # (4 + n,) int64: [1 if the lead stage runs, root joint, shape pair index, n, n joints]
 
 

@@ -149,3 +149,37 @@ def test_batch_equals_single(load_cached):
     batch = kin.joint_placements(q)
     for k in (0, 150, 299):
         assert np.array_equal(batch[k], kin.joint_placements(q[k:k + 1])[0])
+
+
+def test_sincos_within_two_ulp_of_numpy():
+    """The kinematics' branch-free sin/cos (robot/sincos.py) against numpy's: random angles over several
+    ranges, the quadrant boundaries (multiples of π/4) and their neighbours, ±0 (the sign of a zero sine
+    is not kept), and the values from which it hands over to numpy (equal there, non-finite included)."""
+    import numba as nb
+
+    from elcaps.robot.sincos import REDUCE_MAX, sincos
+
+    @nb.njit
+    def both(x, out):
+        for i in range(x.shape[0]):
+            out[i, 0], out[i, 1] = sincos(x[i])
+
+    rng = np.random.default_rng(11)
+    edges = np.arange(-400, 401) * (np.pi / 4)
+    x = np.concatenate([rng.uniform(-np.pi, np.pi, 20000), rng.uniform(-60.0, 60.0, 20000),
+                        rng.uniform(-REDUCE_MAX, REDUCE_MAX, 20000), edges, np.nextafter(edges, np.inf),
+                        np.nextafter(edges, -np.inf), [0.0, -0.0, 1e-300, -1e-300]])
+    out = np.empty((len(x), 2))
+    both(x, out)
+    ref = np.column_stack([np.sin(x), np.cos(x)])
+    ulp = np.spacing(np.maximum(np.abs(ref), np.finfo(float).tiny))
+    err = np.abs(out - ref)
+    assert ((err <= 2 * ulp) | (err <= 1e-27)).all()  # (near a zero, the reduction's 1e-29 m-scale error)
+    assert (err <= 2 * ulp).mean() > 0.98
+    assert np.abs(out - ref).max() <= 2.3e-16
+    assert out[-4, 0] == 0.0 and out[-3, 0] == 0.0 and out[-4, 1] == 1.0  # sin(±0) = 0, cos(0) = 1
+    big = np.array([REDUCE_MAX, -3 * REDUCE_MAX, 1e300, np.inf, -np.inf, np.nan])
+    got = np.empty((len(big), 2))
+    both(big, got)
+    with np.errstate(invalid="ignore"):
+        np.testing.assert_array_equal(got, np.column_stack([np.sin(big), np.cos(big)]))

@@ -14,6 +14,8 @@ import numba as nb
 import numpy as np
 import pinocchio as pin
 
+from .sincos import sincos
+
 # Joint type codes of the compiled model.
 RX, RY, RZ, REVOLUTE_UNALIGNED = 0, 1, 2, 3
 RUBX, RUBY, RUBZ, REVOLUTE_UNBOUNDED_UNALIGNED = 4, 5, 6, 7
@@ -60,8 +62,7 @@ def _joint_motion(c, q, k, i, ux, uy, uz):
     t0 = t1 = t2 = 0.0
     if c <= REVOLUTE_UNBOUNDED_UNALIGNED:
         if c <= REVOLUTE_UNALIGNED:
-            ca = np.cos(q[k, i])
-            sa = np.sin(q[k, i])
+            sa, ca = sincos(q[k, i])
         else:
             ca = q[k, i]
             sa = q[k, i + 1]
@@ -93,7 +94,8 @@ def _joint_motion(c, q, k, i, ux, uy, uz):
         if n == 0.0:
             r = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
         else:
-            r = _axis_rotation(ux / n, uy / n, uz / n, np.cos(n * q[k, i]), np.sin(n * q[k, i]))
+            sa, ca = sincos(n * q[k, i])
+            r = _axis_rotation(ux / n, uy / n, uz / n, ca, sa)
     return r, t0, t1, t2
 
 
@@ -105,8 +107,7 @@ def joint_placement(q, k, j, parent, code, idx_q, placement, axis, out):
     if c == RX or c == RY or c == RZ:
         # aligned revolute: the joint rotation mixes two columns of the placement rotation
         x = q[k, _U(idx_q[j])]
-        ca = np.cos(x)
-        sa = np.sin(x)
+        sa, ca = sincos(x)  # (branch free, about 8 ns against 19 for np.sin and np.cos: robot/sincos.py)
         p0, p1, p2 = placement[j, 0], placement[j, 1], placement[j, 2]
         p3, p4, p5 = placement[j, 3], placement[j, 4], placement[j, 5]
         p6, p7, p8 = placement[j, 6], placement[j, 7], placement[j, 8]

@@ -198,7 +198,8 @@ class ExactTier:
 
         ``"hulls"``: the hulls' signed distance (GJK; minus EPA's depth when they overlap).
         ``"meshes"``: coal's ``computeDistance`` on the meshes, the smallest over the geometry pairs
-        (0 for intersecting meshes: coal gives no penetration depth between BVH meshes).
+        (0 for intersecting meshes: coal gives no penetration depth between BVH meshes; between URDF
+        primitives, e.g. z1's cylinders, coal's signed value, negative when they overlap).
         """
         q, f = self._check(Q, flagged)
         out = np.full(f.shape, np.nan)

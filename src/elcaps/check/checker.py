@@ -133,8 +133,7 @@ class Checker:
         With the exact tier (``exact=``), the pairs whose shapes are closer than the cutoff (without
         a cutoff: that overlap) get the exact geometry's distance (``"hulls"``: signed, EPA depth
         when the hulls overlap; ``"meshes"``: coal's, ≥ 0 between meshes, where 0 means touching or
-        intersecting, and signed between URDF primitives);
-        the others keep the shapes' value, a lower bound of the exact one.
+        intersecting, signed between URDF primitives); the others keep the shapes' value, a lower bound.
         """
         if cutoff is None and type(q) is _NDARRAY and q.ndim == 1:  # one configuration: the hot path
             out = _EMPTY(self._n_pairs)

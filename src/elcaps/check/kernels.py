@@ -35,6 +35,17 @@ The kernels' arguments are the named tuples of :mod:`elcaps.check.layout` (``kin
 Scratch), built once by :func:`elcaps.check.plan.plan_checker`; their slots are named there
 (``SEG_*``, ``STATIC_*``, ``GATHER_*``) and in :mod:`elcaps.geometry.shapes` (``P_*``). The world
 segments are stored by columns, ``scratch.seg (SEG_SIZE, S + ROW_PAD)`` (padding columns are zero).
+
+Reference counting: the per-configuration kernels that are called, not inlined, are compiled with
+``**NO_REFCOUNT`` (numba's ``_nrt=False``: its reference counting off in that function). With it on,
+numba increments and decrements the reference count of every array a function receives or views, an
+atomic operation each, and a call with a dozen arrays cost more than its work (the lead test of the
+Talos capsule fit: 0.15 against 0.11 µs a configuration; numba's IR: 22 increments and 36
+decrements in ``_pose_lead``). These kernels allocate nothing and keep no array, so they need no
+counting. A callee compiled from such a kernel inherits the option, so the two calls that reach an
+allocation (the narrow phase's EPA) go through wrappers compiled with ``**REFCOUNT``:
+:func:`_general_value` and :func:`_overlap_exact`. A kernel without reference counting that allocated would
+not compile, so the option cannot hide a leak.
 """
 
 from __future__ import annotations
@@ -45,6 +56,7 @@ import numpy as np
 from ..geometry.narrowphase.kernels import general_value_bounded, overlap_fast, paper_collide, signed_distance
 from ..geometry.narrowphase.segment import segment_params_core
 from ..geometry.shapes import P_A, P_B, P_C, P_CENTER, P_HALF, P_ROT, PACKED_SIZE
+from ..kernel_memory import NO_REFCOUNT, REFCOUNT
 from ..robot.fk_kernels import joint_placement
 from ..robot.kinematics import joint_placements_one
 from .certificates import APART, OVERLAP, UNDECIDED, cheap_verdict
@@ -150,7 +162,7 @@ def plan_rows(sp_a: np.ndarray, sp_b: np.ndarray, n_round: int) -> tuple[np.ndar
     return tuple(np.array(x, dtype=np.uint64) for x in (row_a, row_b0, row_len, row_off, index))
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=_ROUND_FLAGS)
+@nb.njit(cache=True, error_model="numpy", fastmath=_ROUND_FLAGS, **NO_REFCOUNT)
 def round_rows(seg, rows, buf):
     """Signed distances of the round pairs by rows: ``buf[row_off[g] + j]`` is the pair
     (``row_a[g]``, ``row_b0[g] + j``), ``j < row_len[g]``. The inner loop is SIMD-vectorised."""
@@ -168,7 +180,7 @@ def round_rows(seg, rows, buf):
                                              seg[SEG_LEN2, b], ila, seg[SEG_INV_LEN2, b]) - (ra + seg[SEG_R_OUTER, b])
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=_ROUND_FLAGS)
+@nb.njit(cache=True, error_model="numpy", fastmath=_ROUND_FLAGS, **NO_REFCOUNT)
 def round_block(seg, sp_a, sp_b, static, k0, k1, gather, dist):
     """Signed distances ``dist[k]`` of round shape pairs ``k0 <= k < k1``.
 
@@ -251,7 +263,7 @@ def world_segment(s0, oMi, shape_joint, seg_local, seg):
     seg[SEG_D + 2, s] = m6 * u + m7 * v + m8 * w
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, **NO_REFCOUNT)
 def world_shapes(oMi, shape_joint, shape_local, seg_local, need_world, world, seg, lazy=False, select=None,
                  want=True):
     """World segment columns ``seg[0:6, s]`` of every shape (rows 6–9 do not move and are set by
@@ -277,7 +289,14 @@ def _pose(q, i, kin, shapes, oMi, world, seg, lazy=False):
                  bool(True))  # noqa: UP018
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", **REFCOUNT)  # (reference counting on: the penetration depth allocates)
+def _general_value(kind_a, world_a, kind_b, world_b, bound):
+    """:func:`~elcaps.geometry.narrowphase.kernels.general_value_bounded`, out of line, so that its
+    callers can run without numba's reference counting (see the module notes)."""
+    return general_value_bounded(kind_a, world_a, kind_b, world_b, bound)
+
+
+@nb.njit(cache=True, error_model="numpy", **NO_REFCOUNT)
 def config_distances(q, i, kin, shapes, sp, rows, direct, cutoff, use_cutoff, scratch, out):
     """Link-pair signed distances ``out[i] (P,)`` for configuration ``q[i]`` (q: (N, nq)).
 
@@ -329,7 +348,7 @@ def config_distances(q, i, kin, shapes, sp, rows, direct, cutoff, use_cutoff, sc
             lower[kb] = np.inf
             a = sp_a[kb]
             b = sp_b[kb]
-            d = general_value_bounded(shape_kind[a], world[a], shape_kind[b], world[b], bound)
+            d = _general_value(shape_kind[a], world[a], shape_kind[b], world[b], bound)
             if d < best:
                 best = d
         out[i, p] = best
@@ -345,7 +364,7 @@ BALL_PASS = 16  # general pairs from which _general_overlap tests their bounding
 BALL_BLOCK = 256  # general pairs per such loop
 
 
-@nb.njit(cache=True, fastmath=_ROUND_FLAGS)
+@nb.njit(cache=True, fastmath=_ROUND_FLAGS, **NO_REFCOUNT)
 def ball_centres(seg, ns, mid):
     """Rows 0–2 of ``mid``: the centres of the ``ns`` shapes' bounding balls, their axis segments' midpoints."""
     for s in range(ns):
@@ -354,7 +373,7 @@ def ball_centres(seg, ns, mid):
         mid[2, s] = seg[SEG_P0 + 2, s] + 0.5 * seg[SEG_D + 2, s]
 
 
-@nb.njit(cache=True, fastmath=_ROUND_FLAGS)
+@nb.njit(cache=True, fastmath=_ROUND_FLAGS, **NO_REFCOUNT)
 def ball_gaps(sp_a, sp_b, balls, k0, k1, mid, gap):
     """``gap[k] = |c_a - c_b|² - balls[k]²`` for the general pairs ``k0 <= k < k1`` (≥ 0: their bounding
     balls are apart), ``c`` the balls' centres (:func:`ball_centres`). A loop of its own with unsigned
@@ -375,7 +394,7 @@ FIRST_ROUND = 4  # round pairs tested first, before the poses of the other joint
 FIRST_GENERAL = 2  # general pairs tested first, likewise
 
 
-@nb.njit(cache=True, error_model="numpy")  # (not inlined: one compiled copy serves both calls)
+@nb.njit(cache=True, error_model="numpy", **NO_REFCOUNT)  # (not inlined: one compiled copy serves both calls)
 def _general_overlap(k0, k1, oMi, shapes, sp, seg, world, done, gather, gap):
     """Whether some general shape pair ``k0 <= k < k1`` overlaps (cheapest test first: the bounding balls
     about the axis segments' midpoints, the outer and inner capsules, a separating plane or an interior
@@ -406,7 +425,14 @@ def _general_overlap(k0, k1, oMi, shapes, sp, seg, world, done, gather, gap):
     return False
 
 
-@nb.njit(cache=True, error_model="numpy")  # (not inlined: one compiled copy serves every caller)
+@nb.njit(cache=True, error_model="numpy", **REFCOUNT)  # (reference counting on: the penetration depth allocates)
+def _overlap_exact(kind_a, world_a, kind_b, world_b):
+    """:func:`~elcaps.geometry.narrowphase.kernels.overlap_fast`, out of line, so that its callers can
+    run without numba's reference counting (see the module notes)."""
+    return overlap_fast(kind_a, world_a, kind_b, world_b)
+
+
+@nb.njit(cache=True, error_model="numpy", **NO_REFCOUNT)  # (not inlined: one compiled copy serves every caller)
 def _general_pair_overlap(a, b, oMi, shape_joint, shape_local, shape_kind, seg, world, done):
     """Whether general shapes ``a``, ``b`` overlap, once their bounding balls are known to meet: the outer and
     inner capsules (:func:`capsules_verdict`), a separating plane or an interior point
@@ -418,7 +444,7 @@ def _general_pair_overlap(a, b, oMi, shape_joint, shape_local, shape_kind, seg, 
     verdict = cheap_verdict(seg, a, b, world[a], world[b])
     if verdict != UNDECIDED:
         return verdict == OVERLAP
-    return overlap_fast(shape_kind[a], world[a], shape_kind[b], world[b])
+    return _overlap_exact(shape_kind[a], world[a], shape_kind[b], world[b])
 
 
 @nb.njit(cache=True, inline="always")
@@ -445,7 +471,7 @@ def world_pair(a, b, oMi, shape_joint, shape_local, world, done):
         done[b] = 1.0
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", **NO_REFCOUNT)
 def config_in_collision_paper(q, i, kin, shapes, sp, scratch):
     """``method="paper"``: whether some shape pair collides at ``q[i]`` by the paper's test
     (:func:`~elcaps.geometry.narrowphase.kernels.paper_collide`), in the order of ``sp``, stopping
@@ -461,7 +487,7 @@ def config_in_collision_paper(q, i, kin, shapes, sp, scratch):
     return False
 
 
-@nb.njit(cache=True, error_model="numpy")  # (not inlined: arrays only; one compiled copy of the kinematics)
+@nb.njit(cache=True, error_model="numpy", **NO_REFCOUNT)  # (not inlined: one compiled copy of the kinematics)
 def _pose_lead(q, i, parent, code, idx_q, placement, axis, shape_joint, seg_local, sp_a, sp_b, lead, oMi, seg):
     """The lead pair's two world segments at ``q[i]`` in the frame of its root joint (``lead``:
     ``FirstPoses.lead``): only the joints below the root on the way to its two shapes."""
@@ -482,15 +508,15 @@ def lead_round_overlap(q, i, parent, code, idx_q, placement, axis, shape_joint, 
     """Whether the lead pair, a round one (``lead[2] < n_round``), overlaps at ``q[i]`` (:func:`_pose_lead`,
     then its axis segments' distance against the radii: :func:`round_block`'s arithmetic for one pair,
     without its gather, 0.07 µs a configuration on the Talos capsule fit), on the arrays themselves rather
-    than the named tuples that hold them: a kernel that unpacks the tuples pays for it on every call,
-    more than this test costs (measured on the Talos capsule fit, one thread: 0.15 against 0.29 µs a
-    configuration)."""
+    than the named tuples that hold them (with numba's reference counting on, a kernel that unpacked the
+    tuples paid for it on every call, more than this test costs: 0.15 against 0.29 µs a configuration on
+    the Talos capsule fit, one thread; the module notes)."""
     _pose_lead(q, i, parent, code, idx_q, placement, axis, shape_joint, seg_local, sp_a, sp_b, lead, oMi, seg)
     k = lead[2]
     return segment_distance(seg, sp_a[k], sp_b[k]) - static[STATIC_R_OUTER, k] < 0.0
 
 
-@nb.njit(cache=True, error_model="numpy")  # (not inlined: arrays only, so a call costs little)
+@nb.njit(cache=True, error_model="numpy", **NO_REFCOUNT)  # (not inlined; no reference counting: module notes)
 def lead_general_overlap(q, i, parent, code, idx_q, placement, axis, shape_joint, seg_local, shape_local, shape_kind,
                          sp_a, sp_b, balls, lead, oMi, seg, world, done):
     """Whether the lead pair, a general one (``lead[2] >= n_round``), overlaps at ``q[i]``: the tests of
@@ -530,7 +556,7 @@ def _lead_overlap(q, i, kin, shapes, sp, n_round, first, scratch):
                                 oMi, seg, world, done)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", **NO_REFCOUNT)
 def config_in_collision(q, i, kin, shapes, sp, n_round, first, scratch):
     """Whether some shape pair overlaps (signed distance < 0) at ``q[i]``.
 
@@ -689,13 +715,13 @@ def distances_serial(q, kin, shapes, sp, rows, direct, cutoff, use_cutoff, out):
         config_distances(q, k, kin, shapes, sp, rows, direct, cutoff, use_cutoff, scratch, out)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", **NO_REFCOUNT)
 def in_collision_range(q, k0, k1, kin, shapes, sp, n_round, first, scratch, out):
     """``out[k]``: :func:`config_in_collision` of ``q[k]`` for ``k0 <= k < k1``. The lead pair is tested
     first by :func:`lead_round_overlap` or :func:`lead_general_overlap` on the arrays unpacked once for
-    the whole range, so that a configuration it decides never pays for unpacking the named tuples (on
-    the Talos capsule fit, where it decides every random configuration: 0.15 against 0.57 µs a
-    configuration)."""
+    the whole range, so that a configuration it decides never pays for unpacking the named tuples (with
+    reference counting on: 0.15 against 0.57 µs a configuration on the Talos capsule fit, where it
+    decides every random configuration)."""
     lead = first.lead
     on = lead[0] != 0
     round_lead = lead[2] < n_round

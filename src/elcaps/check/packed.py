@@ -31,6 +31,7 @@ from numba.extending import intrinsic
 from numba.np.arrayobj import make_array, populate_array
 
 from ..geometry.shapes import PACKED_SIZE
+from ..kernel_memory import NO_REFCOUNT, REFCOUNT
 from . import kernels as K
 from .layout import (
     GATHER_SIZE,
@@ -178,16 +179,15 @@ def _scratch(work, hdr, meta):
 @nb.njit(cache=True, inline="always")
 def _fresh_scratch(data, meta):
     """The scratch of :func:`elcaps.check.kernels._scratch` (arrays of their own), for the kernels that
-    run several configurations; ``data``: :func:`_compiled`.
-
-    Why not the blob's own work segment: the kernels read the plan's views and write the scratch, and
-    when they lie in one array (or the scratch's parts in one allocation) the compiler must assume
-    that every store may change what the next loads read, so it reloads and does not vectorise the
-    pair loops; separate fresh allocations cannot alias anything. Measured on the shipped Talos model
-    (6,702 shape pairs), ``in_collision`` of 300 configurations free on the shapes, one thread: 169 µs
-    per configuration with the blob's work, 75 µs with fresh arrays (80 µs: the batched kernel on the
-    plan's own arrays). A single call keeps the blob's work: the allocations would cost it more than
-    they save on most calls (:func:`is_large`)."""
+    run several configurations; ``data``: :func:`_compiled`. Why not the blob's own work segment: the
+    kernels read the plan's views and write the scratch, and when they lie in one array (or the
+    scratch's parts in one allocation) the compiler must assume that every store may change what the
+    next loads read, so it reloads and does not vectorise the pair loops; separate fresh allocations
+    cannot alias anything. Measured on the shipped Talos model (6,702 shape pairs), ``in_collision``
+    of 300 configurations free on the shapes, one thread: 169 µs per configuration with the blob's
+    work, 75 µs with fresh arrays (80 µs: the batched kernel on the plan's own arrays). A single call
+    keeps the blob's work: the allocations would cost it more than they save on most calls
+    (:func:`is_large`)."""
     return K._scratch(data.kin, data.shapes, meta[META_N_GATHER], meta[META_N_BUFFER])
 
 
@@ -262,7 +262,7 @@ def init_work(blob):
             seg[k, s] = seg_local[s, k]
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, **NO_REFCOUNT)
 def check_rows(q, blob):
     """:data:`OK` if every row of ``q (N, nq)`` has nq finite values whose unit-norm groups have norm²
     within :data:`UNIT_EXACT` of 1, else the first failing code."""
@@ -290,7 +290,7 @@ def _one_row(q):
     return _f2(q, 0, 1, q.shape[0])
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, **NO_REFCOUNT)
 def single_in_collision(q, blob):
     """``in_collision`` of one configuration ``q (nq,)`` (float64, C-contiguous): :data:`HIT` or
     :data:`FREE`, or a validation code ≥ :data:`BAD_SHAPE` (nothing computed). On a model of at
@@ -307,13 +307,21 @@ def single_in_collision(q, blob):
     if data.first.lead[0] != 0 and K._lead_overlap(Q, 0, data.kin, data.shapes, data.collision_pairs, n_round,
                                                   data.first, scratch):
         return HIT
-    if meta[META_N_SHAPE_PAIRS] >= LARGE_PAIRS:
-        scratch = _fresh_scratch(data, meta)
-    hit = K.config_in_collision(Q, 0, data.kin, data.shapes, data.collision_pairs, n_round, data.first, scratch)
+    hit = (_scan_on_fresh_scratch(Q, blob) if meta[META_N_SHAPE_PAIRS] >= LARGE_PAIRS else
+           K.config_in_collision(Q, 0, data.kin, data.shapes, data.collision_pairs, n_round, data.first, scratch))
     return HIT if hit else FREE
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, **REFCOUNT)  # (reference counting on: it allocates)
+def _scan_on_fresh_scratch(Q, blob):
+    """:func:`~elcaps.check.kernels.config_in_collision` of ``Q[0]`` on a fresh scratch (:func:`_fresh_scratch`)."""
+    hdr, meta = _header(blob)
+    d = _compiled(blob, hdr, meta)
+    return K.config_in_collision(Q, 0, d.kin, d.shapes, d.collision_pairs, meta[META_N_ROUND], d.first,
+                                 _fresh_scratch(d, meta))
+
+
+@nb.njit(cache=True, **NO_REFCOUNT)
 def single_in_collision_paper(q, blob):
     """:func:`single_in_collision` for ``method="paper"``."""
     Q = _one_row(q)
@@ -326,7 +334,7 @@ def single_in_collision_paper(q, blob):
     return HIT if hit else FREE
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, **NO_REFCOUNT)
 def single_distances(q, blob, out):
     """Link-pair distances ``out (P,)`` of one configuration ``q (nq,)``; returns :data:`OK` or a
     validation code (then ``out`` is not written)."""

@@ -14,6 +14,7 @@ import numba as nb
 import numpy as np
 import pinocchio as pin
 
+from ..kernel_memory import NO_REFCOUNT
 from .sincos import sincos
 
 # Joint type codes of the compiled model.
@@ -164,7 +165,7 @@ def joint_placement(q, k, j, parent, code, idx_q, placement, axis, out):
         out[j, 6], out[j, 7], out[j, 8], out[j, 9], out[j, 10], out[j, 11] = o6, o7, o8, o9, o10, o11
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, **NO_REFCOUNT)
 def joint_placements_one(q, k, parent, code, idx_q, placement, axis, out, select=None, want=True):
     """World placements of the compiled joints for configuration ``q[k]`` (no allocation).
 

@@ -34,6 +34,7 @@ import numpy as np
 from ...geometry.narrowphase.epa import epa_depth
 from ...geometry.narrowphase.gjk import gjk_distance, gjk_within
 from ...geometry.narrowphase.support import register_support, support_of
+from ...kernel_memory import NO_REFCOUNT
 from ...robot.kinematics import joint_placements_one
 
 CHUNK = 16  # configurations per parallel work item
@@ -121,7 +122,7 @@ def geometry_pair_distance(V, NB, NO, off, center, radius, a, b, Ma, Mb, wa, wb)
     return -max(depth, 0.0)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", **NO_REFCOUNT)
 def hull_pair_near(V, NB, NO, off, center, radius, a, b, Ma, Mb, margin, cdir, chint) -> bool:
     """Whether the hulls of packed geometries ``a``, ``b`` (posed by ``Ma``, ``Mb``) are closer than
     ``margin`` metres (``margin = 0``: whether they intersect).

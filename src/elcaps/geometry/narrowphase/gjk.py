@@ -25,6 +25,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ...kernel_memory import stack_empty_2d, stack_zeros_1d
 from ..shapes import P_CX, P_CY, P_CZ
 from .support import ShapeData, support_of
 
@@ -120,7 +121,7 @@ def _reduce(n, W, WA, WB, lam):
         return _compact(3, W, WA, WB, lam)
     # tetrahedron: faces (0,1,2|3), (0,2,3|1), (0,3,1|2), (1,3,2|0)
     best = np.inf
-    bu = np.zeros(4)
+    bu = stack_zeros_1d(4)
     found = False
     for f in range(4):
         if f == 0:
@@ -185,10 +186,10 @@ def gjk_distance(da, db, dx, dy, dz, wa, wb):
     points into ``wa`` (3,) and ``wb`` (3,). Returns ``(intersecting, distance, iterations)``; when
     ``intersecting`` the distance is 0 and the witnesses are meaningless.
     """
-    W = np.empty((4, 3))
-    WA = np.empty((4, 3))
-    WB = np.empty((4, 3))
-    lam = np.zeros(4)
+    W = stack_empty_2d(4, 3)  # (on the stack: no allocation, elcaps/kernel_memory.py)
+    WA = stack_empty_2d(4, 3)
+    WB = stack_empty_2d(4, 3)
+    lam = stack_zeros_1d(4)
     if dx * dx + dy * dy + dz * dz == 0.0:
         dx = 1.0
     ax, ay, az, ha = support_of(da, dx, dy, dz, -1)
@@ -272,10 +273,10 @@ def gjk_within(da, db, dx, dy, dz, margin, ha, hb):
     Returns ``(within, vx, vy, vz, ha, hb)``: the last direction ``v`` (a point of A - B; when not
     within, ``-v`` points from A towards B and separates them) and the last support hints.
     """
-    W = np.empty((4, 3))
-    WA = np.empty((4, 3))
-    WB = np.empty((4, 3))
-    lam = np.zeros(4)
+    W = stack_empty_2d(4, 3)  # (on the stack: no allocation, elcaps/kernel_memory.py)
+    WA = stack_empty_2d(4, 3)
+    WB = stack_empty_2d(4, 3)
+    lam = stack_zeros_1d(4)
     if dx * dx + dy * dy + dz * dz == 0.0:
         dx = 1.0
     ax, ay, az, ha = support_of(da, dx, dy, dz, ha)

@@ -32,6 +32,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ...kernel_memory import stack_empty_1d
 from ..shapes import (
     P_A,
     P_AXIS_X,
@@ -253,14 +254,14 @@ def capsule_capsule_value(pa, pb) -> float:
 def _value_general(kind_a, ta, kind_b, tb, newton_failed=False) -> float:
     # takes tuples, not arrays: an array argument here would cost the inlined closed forms
     # ~15-40 ns per call in reference counting even when this branch is not taken
-    pa = np.empty(16)
-    pb = np.empty(16)
+    pa = stack_empty_1d(16)  # (on the stack: no allocation, elcaps/kernel_memory.py)
+    pb = stack_empty_1d(16)
     for k in range(16):
         pa[k] = ta[k]
         pb[k] = tb[k]
-    wa = np.empty(3)
-    wb = np.empty(3)
-    n = np.empty(3)
+    wa = stack_empty_1d(3)
+    wb = stack_empty_1d(3)
+    n = stack_empty_1d(3)
     if newton_failed:  # what signed_distance does next for this pair (same order of arguments)
         if kind_a > kind_b:
             return _gjk_epa(kind_b, pb, kind_a, pa, wb, wa, n)
@@ -419,8 +420,8 @@ def paper_collide(kind_a, pa, kind_b, pb):
 
 @njit(cache=True, error_model="numpy")
 def _overlap_general(kind_a, ta, kind_b, tb) -> bool:
-    pa = np.empty(16)
-    pb = np.empty(16)
+    pa = stack_empty_1d(16)
+    pb = stack_empty_1d(16)
     for k in range(16):
         pa[k] = ta[k]
         pb[k] = tb[k]

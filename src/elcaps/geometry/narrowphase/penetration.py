@@ -30,9 +30,9 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
+from ...kernel_memory import stack_empty_1d, stack_empty_2d
 from ..shapes import P_A, P_AXIS_X, P_AXIS_Y, P_AXIS_Z, P_B, P_C, P_CX, P_CY, P_CZ, P_HALF, P_ROT
 
 # Smallest Cholesky pivot of A - μI, relative to trace(A), that the bound accepts. The solve is
@@ -113,8 +113,8 @@ def depth_lower_bound(pa, pb, nx, ny, nz, sa, sb) -> float:
     when the bound does not apply (the origin not inside the tangent ellipsoid, or ``A - μI`` not
     safely positive definite); the bound is tight when ``n`` is the deepest direction.
     """
-    S = np.empty((3, 3))
-    L = np.empty((3, 3))
+    S = stack_empty_2d(3, 3)  # (on the stack: no allocation, elcaps/kernel_memory.py)
+    L = stack_empty_2d(3, 3)
     _ellipsoid_root(pa, L)  # the reference component: Q = I, parameter u_A = S_A n / |S_A n|
     u0, u1, u2 = _unit_image(L, nx, ny, nz)
     _ellipsoid_root(pb, S)
@@ -145,8 +145,8 @@ def depth_lower_bound(pa, pb, nx, ny, nz, sa, sb) -> float:
     lu2 = -(L[2, 0] * u0 + L[2, 1] * u1 + L[2, 2] * u2)
     mu = lu0 * (lu0 + c0) + lu1 * (lu1 + c1) + lu2 * (lu2 + c2)
     # M = LᵀL - μI and b = Lᵀc'
-    M = np.empty((3, 3))
-    b = np.empty(3)
+    M = stack_empty_2d(3, 3)
+    b = stack_empty_1d(3)
     for i in range(3):
         b[i] = L[0, i] * c0 + L[1, i] * c1 + L[2, i] * c2
         for j in range(3):

@@ -266,7 +266,7 @@ class Checker:
             batch.in_collision_serial(*args)
         else:
             with numba.parallel_chunksize(1):
-                batch.in_collision_batch(*args, batch.chunk_size(Q.shape[0], numba.get_num_threads()))
+                batch.in_collision_batch(*args, batch.chunk_size(Q.shape[0], numba.get_num_threads(), batch.IC_CHUNK))
         return out
 
     def query(self) -> Query:

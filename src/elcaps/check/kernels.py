@@ -83,16 +83,20 @@ from .layout import (
 )
 
 CHUNK = 64  # configurations per parallel work item (at most; see chunk_size)
+IC_CHUNK = 256  # the same for in_collision, whose configurations are mostly decided by one pair
 ROW_PAD = 8  # a row's length is a multiple of this: 8 doubles, one AVX-512 vector (two AVX2 ones)
 ROW_GAP = 8  # more inactive shapes than this between two active ones start a new row
 _U = nb.uint64  # row indices are unsigned: no negative-index wraparound in the SIMD loop
 
 
-def chunk_size(n: int, threads: int) -> int:
-    """Configurations per parallel work item for a batch of ``n``: :data:`CHUNK`, or fewer so that
+def chunk_size(n: int, threads: int, most: int = CHUNK) -> int:
+    """Configurations per parallel work item for a batch of ``n``: ``most``, or fewer so that
     every thread gets at least four chunks (a batch of 200 on 2 threads: 25, not 64, which would
-    leave one thread 128 configurations and the other 72). Results do not depend on it."""
-    return max(1, min(CHUNK, n // (4 * max(threads, 1))))
+    leave one thread 128 configurations and the other 72). Results do not depend on it.
+    ``in_collision`` takes :data:`IC_CHUNK`: a chunk's scratch costs about 1 µs to set up, and a
+    configuration the lead pair decides about 0.08 µs (the Talos capsule fit, 5,000 configurations:
+    0.090 µs a configuration with chunks of 64, 0.078–0.080 with 256)."""
+    return max(1, min(most, n // (4 * max(threads, 1))))
 
 
 # Fast-math flags of the vectorised round-pair loop: no NaN / inf / signed-zero assumptions only, so

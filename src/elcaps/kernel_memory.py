@@ -64,33 +64,25 @@ def _stack_empty_2d(typingctx, n0, n1):
     return rtype(n0, n1), codegen
 
 
-@intrinsic(prefer_literal=True)
-def _stack_empty_1d(typingctx, n):
-    """``(n,)`` float64 array on the stack, contents undefined (``n``: a constant int)."""
-    shape = (_size(n),)
-    rtype = types.Array(types.float64, 1, "C")
+def _vector(zero: bool) -> Any:
+    """An intrinsic ``(n,)`` float64 array on the stack (``n``: a constant int), zeroed if ``zero``."""
 
-    def codegen(context, builder, sig, args):
-        return _stack_array(context, builder, rtype, shape, False)
+    @intrinsic(prefer_literal=True)
+    def vector(typingctx, n):
+        shape = (_size(n),)
+        rtype = types.Array(types.float64, 1, "C")
 
-    return rtype(n), codegen
+        def codegen(context, builder, sig, args):
+            return _stack_array(context, builder, rtype, shape, zero)
 
+        return rtype(n), codegen
 
-@intrinsic(prefer_literal=True)
-def _stack_zeros_1d(typingctx, n):
-    """``(n,)`` float64 array on the stack, zeroed (``n``: a constant int)."""
-    shape = (_size(n),)
-    rtype = types.Array(types.float64, 1, "C")
-
-    def codegen(context, builder, sig, args):
-        return _stack_array(context, builder, rtype, shape, True)
-
-    return rtype(n), codegen
+    return vector
 
 
 # (typed Any: the intrinsics' Python signatures include numba's typing context)
 stack_empty_2d: Any = _stack_empty_2d
-stack_empty_1d: Any = _stack_empty_1d
-stack_zeros_1d: Any = _stack_zeros_1d
+stack_empty_1d: Any = _vector(False)  # (n,) float64, contents undefined
+stack_zeros_1d: Any = _vector(True)  # (n,) float64, zeroed
 
 __all__ = ["NO_REFCOUNT", "REFCOUNT", "stack_empty_1d", "stack_empty_2d", "stack_zeros_1d"]

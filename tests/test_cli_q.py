@@ -136,6 +136,9 @@ def test_cli_check_warns_once_for_coordinates_outside_the_joint_limits(load_cach
     q[i + 1] = model.lowerPositionLimit[i + 1] - 0.1
     assert robot.outside_limits(q).tolist() == [k in (i, i + 1) for k in range(robot.nq)]
     assert robot.joint_of_coordinate(i) == "panda_joint4"
+    owner = {k: str(model.names[jj]) for jj in range(1, model.njoints)  # every coordinate's joint, by Pinocchio
+             for k in range(model.joints[jj].idx_q, model.joints[jj].idx_q + model.joints[jj].nq)}
+    assert [robot.joint_of_coordinate(k) for k in range(robot.nq)] == [owner[k] for k in range(robot.nq)]
     status, out, err = _run(["check", "panda", "--model", "shipped", "--q", ",".join(map(repr, q.tolist()))], capsys)
     warnings = [line for line in err.splitlines() if "outside the limits" in line]
     assert status == 0 and out.strip().splitlines()[-1].startswith("1 configuration, ")

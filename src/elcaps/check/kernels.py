@@ -293,7 +293,7 @@ def _pose(q, i, kin, shapes, oMi, world, seg, lazy=False):
                  bool(True))  # noqa: UP018
 
 
-@nb.njit(cache=True, error_model="numpy", **REFCOUNT)  # (reference counting on: the penetration depth allocates)
+@nb.njit(cache=True, error_model="numpy", **REFCOUNT)  # (reference counting on: EPA allocates)
 def _general_value(kind_a, world_a, kind_b, world_b, bound):
     """:func:`~elcaps.geometry.narrowphase.kernels.general_value_bounded`, out of line, so that its
     callers can run without numba's reference counting (see the module notes)."""
@@ -429,7 +429,7 @@ def _general_overlap(k0, k1, oMi, shapes, sp, seg, world, done, gather, gap):
     return False
 
 
-@nb.njit(cache=True, error_model="numpy", **REFCOUNT)  # (reference counting on: the penetration depth allocates)
+@nb.njit(cache=True, error_model="numpy", **REFCOUNT)  # (reference counting on: EPA allocates)
 def _overlap_exact(kind_a, world_a, kind_b, world_b):
     """:func:`~elcaps.geometry.narrowphase.kernels.overlap_fast`, out of line, so that its callers can
     run without numba's reference counting (see the module notes)."""

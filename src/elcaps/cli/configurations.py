@@ -71,13 +71,6 @@ def add_configuration_arguments(parser: argparse.ArgumentParser, group=None, q_f
     accept_negative_vectors(parser)
 
 
-def _joint_columns(robot: Robot) -> dict[str, tuple[int, int, str]]:
-    """Joint name -> (idx_q, nq, Pinocchio short name) for the robot's joints (the universe left out)."""
-    model = robot.model
-    return {model.names[j]: (model.joints[j].idx_q, model.joints[j].nq, model.joints[j].shortname())
-            for j in range(1, model.njoints)}
-
-
 def parse_joint_values(tokens: Sequence[str], robot: Robot, flag: str = "--q") -> np.ndarray:
     """``joint=value`` tokens as a (nq,) configuration, the other joints at neutral.
 
@@ -85,7 +78,7 @@ def parse_joint_values(tokens: Sequence[str], robot: Robot, flag: str = "--q") -
     stored as (cos, sin). Raises :class:`~elcaps.errors.InvalidValueError` naming the bad joint and
     listing the valid ones, or naming a value that is not a finite number.
     """
-    columns = _joint_columns(robot)
+    columns = robot.joint_coordinates()
     one_dof = [n for n, (_, nq, kind) in columns.items() if nq == 1 or kind.startswith("JointModelRUB")
                or kind == "JointModelRevoluteUnboundedUnaligned"]
     q = robot.neutral().copy()

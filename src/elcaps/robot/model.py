@@ -144,12 +144,18 @@ class Robot:
         Q = np.asarray(q, dtype=np.float64)
         return (Q < self.lower - tol) | (Q > self.upper + tol)
 
+    def joint_coordinates(self) -> dict[str, tuple[int, int, str]]:
+        """Joint name -> (idx_q, nq, Pinocchio short name) of every joint, the universe left out, in
+        Pinocchio's order: the joint owns ``q[idx_q : idx_q + nq]``."""
+        model = self.model
+        return {str(model.names[j]): (model.joints[j].idx_q, model.joints[j].nq, model.joints[j].shortname())
+                for j in range(1, model.njoints)}
+
     def joint_of_coordinate(self, i: int) -> str:
         """Name of the joint that owns configuration coordinate ``q[i]``."""
-        model = self.model
-        for j in range(1, model.njoints):
-            if model.joints[j].idx_q <= i < model.joints[j].idx_q + model.joints[j].nq:
-                return str(model.names[j])
+        for name, (idx_q, nq, _) in self.joint_coordinates().items():
+            if idx_q <= i < idx_q + nq:
+                return name
         raise InvalidValueError("configuration coordinate", i, f"an index in [0, {self.nq})")
 
     def random_configurations(self, n: int, seed: int = 0) -> np.ndarray:

@@ -307,16 +307,15 @@ def single_in_collision(q, blob):
     if data.first.lead[0] != 0 and K._lead_overlap(Q, 0, data.kin, data.shapes, data.collision_pairs, n_round,
                                                   data.first, scratch):
         return HIT
-    hit = (_scan_on_fresh_scratch(Q, blob) if meta[META_N_SHAPE_PAIRS] >= LARGE_PAIRS else
+    hit = (_scan_on_fresh_scratch(Q, data, meta) if meta[META_N_SHAPE_PAIRS] >= LARGE_PAIRS else
            K.config_in_collision(Q, 0, data.kin, data.shapes, data.collision_pairs, n_round, data.first, scratch))
     return HIT if hit else FREE
 
 
 @nb.njit(cache=True, **REFCOUNT)  # (reference counting on: it allocates)
-def _scan_on_fresh_scratch(Q, blob):
-    """:func:`~elcaps.check.kernels.config_in_collision` of ``Q[0]`` on a fresh scratch (:func:`_fresh_scratch`)."""
-    hdr, meta = _header(blob)
-    d = _compiled(blob, hdr, meta)
+def _scan_on_fresh_scratch(Q, d, meta):
+    """:func:`~elcaps.check.kernels.config_in_collision` of ``Q[0]`` on a fresh scratch (:func:`_fresh_scratch`),
+    freed here: a kernel without reference counting would never free arrays returned to it."""
     return K.config_in_collision(Q, 0, d.kin, d.shapes, d.collision_pairs, meta[META_N_ROUND], d.first,
                                  _fresh_scratch(d, meta))
 

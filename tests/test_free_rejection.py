@@ -1,6 +1,6 @@
 """Shapes that stop rejecting free configurations (issue 15, part 2).
 
-- separators from :func:`elcaps.fitting.clearance.swept_separators` hold at random joint values
+- separators from :func:`elcaps.fitting.swept.swept_separators` hold at random joint values
   (Monte Carlo through Pinocchio, not the fitter's grid) and contain their links' hulls;
 - no shipped model has a pair whose shapes overlap in every configuration while coal finds its
   meshes never colliding;
@@ -16,10 +16,11 @@ import pytest
 from elcaps.body import BodyModel
 from elcaps.errors import InvalidValueError
 from elcaps.fitting import fit
-from elcaps.fitting.clearance import swept_separators
 from elcaps.fitting.prepare import hull_vertices
-from elcaps.robot.files import shipped_model_path
+from elcaps.fitting.swept import swept_separators
+from elcaps.robot.files import example_robot_data_robots, shipped_model_path
 from elcaps.robot.mesh_oracle import MeshOracle
+from elcaps.robot.model import load_robot
 from elcaps.validation.overlap_pairs import always_overlapping_pairs
 from elcaps.validation.validate import checker_distances
 from helpers import quiet_robot
@@ -42,20 +43,16 @@ def _world(rows: np.ndarray, pose) -> np.ndarray:
     return np.column_stack([n, rows[:, 3] + n @ pose.translation])
 
 
-def test_separators_hold_at_random_joint_values(ur5):
-    seps = swept_separators(ur5, [("wrist_2_link", "ee_link"), ("wrist_1_link", "ee_link"),
-                                  ("forearm_link", "wrist_2_link")])
-    # the flange is across one revolute joint from wrist 2, two from wrist 1; forearm and wrist 2
-    # collide on the meshes (the SRDF's known-colliding pair), so they get none
-    assert ("wrist_2_link", "ee_link") in seps and ("wrist_1_link", "ee_link") in seps
-    assert ("forearm_link", "wrist_2_link") not in seps
-    Q = ur5.random_configurations(500, seed=SEED)
+def _assert_separators_hold(robot, seps, n: int = 500) -> None:
+    """Every half-space contains its link's hull, and at random joint values (off the grid) one
+    half-space of one link excludes the other link's whole hull."""
+    Q = robot.random_configurations(n, seed=SEED)
     for (a, b), (_, rows) in seps.items():
-        va, vb = (hull_vertices(ur5.vertices(link)) for link in (a, b))
+        va, vb = (hull_vertices(robot.vertices(link)) for link in (a, b))
         for link, v in ((a, va), (b, vb)):  # every half-space contains its link's hull
             assert np.all(v @ rows[link][:, :3].T <= rows[link][:, 3] + 1e-12)
         for q in Q:
-            poses = ur5.link_placements(q)
+            poses = robot.link_placements(q)
             wa, wb = _world(rows[a], poses[a]), _world(rows[b], poses[b])
             pa = va @ poses[a].rotation.T + poses[a].translation
             pb = vb @ poses[b].rotation.T + poses[b].translation
@@ -63,7 +60,36 @@ def test_separators_hold_at_random_joint_values(ur5):
             # other side's whole hull (a separating plane), at joint values off the grid
             sep_a = np.any((pb @ wa[:, :3].T > wa[:, 3]).all(axis=0))
             sep_b = np.any((pa @ wb[:, :3].T > wb[:, 3]).all(axis=0))
-            assert sep_a or sep_b
+            assert sep_a or sep_b, f"{a}–{b} not separated at {q}"
+
+
+def test_separators_hold_at_random_joint_values(ur5):
+    seps = swept_separators(ur5, [("wrist_2_link", "ee_link"), ("wrist_1_link", "ee_link"),
+                                  ("forearm_link", "wrist_2_link")])
+    # the flange is across one revolute joint from wrist 2, two from wrist 1; forearm and wrist 2
+    # collide on the meshes (the SRDF's known-colliding pair), so they get none
+    assert ("wrist_2_link", "ee_link") in seps and ("wrist_1_link", "ee_link") in seps
+    assert ("forearm_link", "wrist_2_link") not in seps
+    _assert_separators_hold(ur5, seps)
+
+
+def test_finer_grid_finds_a_separator_the_coarse_pad_hides():
+    """so101's moving jaw, two joints (wrist roll, gripper) from the wrist: the 16 x 16 grid's
+    swept hulls are 4.7 mm apart, under twice its slack and sampling pad (about 7 mm), so only the
+    finer grid gives a separator; before it, every capsule fit overlapped there in every configuration."""
+    import elcaps.fitting.swept as swept
+
+    robot = load_robot(example_robot_data_robots() / "so_arm_description/urdf/so101.urdf")
+    pair = ("wrist_link", "moving_jaw_so101_v1_link")
+    joints = swept.path_joints(robot, *pair)
+    Q, step = swept._joint_grid(robot, joints)
+    verts = {link: hull_vertices(robot.vertices(link)) for link in pair}
+    coarse = swept._sweeps(robot, *pair, joints, Q, step, verts, (True, True), swept.SLACK, swept.SWEEP_REACH)
+    assert all(sw is None or sw.rows is None for _, sw in coarse)
+    assert any(sw is not None and sw.gap > 2 * swept.SLACK for _, sw in coarse)
+    seps = swept_separators(robot, [pair])
+    assert pair in seps and len(seps[pair][0]) > len(Q)  # the finer grid
+    _assert_separators_hold(robot, seps, n=300)
 
 
 def _verdicts(robot, body: BodyModel, Q: np.ndarray, mesh: np.ndarray) -> tuple[int, int]:

@@ -16,13 +16,7 @@ from ..body import BodyModel, LinkShape
 from ..errors import InvalidValueError, UnknownLinkError
 from ..geometry.shapes import Shape, shape_from_dict
 from ..robot.structure import default_pairs
-from .clearance import (
-    clearance_planes,
-    overlapping_separated,
-    reference_configurations,
-    sweep_grids,
-    swept_separators,
-)
+from .clearance import clearance_planes, reference_configurations
 from .cover import Pieces, certify_pieces, check_cover, cover_score, fit_mesh_cover, link_pieces
 from .mesh_refine import mesh_sampled_planes, reduce_mesh_planes
 from .multi import MAX_SHAPES, certify_union, fit_link_shapes
@@ -30,6 +24,7 @@ from .refine import REFERENCE_WEIGHT, merge_raw, reduce_planes, sampled_planes
 from .refine import SAMPLES as REFINE_SAMPLES
 from .refine import SEED as REFINE_SEED
 from .single import KINDS
+from .swept import overlapping_separated, sweep_grids, swept_separators
 
 FIT_VERSION = 1
 DEFAULT_MAX_OVERSHOOT = 0.05  # metres (Hausdorff distance from a shape to its link hull)
@@ -186,7 +181,7 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
     refine_samples : configurations per refinement round (default 300).
     separate : give the active pairs that one or two joints move relative to each other the
         separating half-spaces that hold in every configuration
-        (:func:`elcaps.fitting.clearance.swept_planes`), default True: such a pair's shapes stay
+        (:func:`elcaps.fitting.swept.swept_planes`), default True: such a pair's shapes stay
         apart wherever its swept hulls are apart, instead of overlapping in every configuration.
     cover : ``"hull"`` (default): the union of a link's shapes contains the link's convex hull (the
         exact ``"hulls"`` tier relies on it). ``"mesh"``: it contains the collision geometry only —

@@ -1,7 +1,7 @@
 """Pairs whose shapes overlap in (nearly) every configuration while their meshes never collide.
 
 Such a pair makes the shapes reject every free configuration by itself (free rejection 100 %),
-whatever the rest of the model does. :func:`elcaps.fitting.clearance.swept_separators` removes
+whatever the rest of the model does. :func:`elcaps.fitting.swept.swept_separators` removes
 the ones that one or two joints move relative to each other; this names the ones that remain.
 """
 

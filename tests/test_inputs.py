@@ -125,6 +125,35 @@ def test_non_finite_q_names_the_entry(load_cached):
     robot.check_configurations(q)
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_compiled_batch_scan_matches_numpy(seed, load_cached):
+    """``scan_batch`` (the batch check's one compiled pass) against numpy on seeded batches with
+    non-finite values, huge finite ones and quaternions off unit norm, C-contiguous or not."""
+    from elcaps.robot.configurations import _bounds, scan_batch
+
+    robot = load_cached("talos")
+    rng = np.random.default_rng(seed)
+    spans = tuple((sl.start, sl.stop) for sl in robot._unit_slices)
+    for _ in range(20):
+        q = robot.random_configurations(int(rng.integers(2, 300)), seed=int(rng.integers(1 << 30)))
+        k, j = int(rng.integers(len(q))), int(rng.integers(robot.nq))
+        q[k, j] = rng.choice([np.nan, np.inf, -np.inf, 1e308, q[k, j] * (1 + rng.normal() * 1e-6)])
+        finite, deviation = scan_batch(q, *_bounds(spans))
+        assert finite == bool(np.isfinite(q).all())
+        if finite:
+            want = max((float(np.abs((q[:, a:b] ** 2).sum(axis=1) - 1.0).max()) for a, b in spans), default=0.0)
+            assert deviation == pytest.approx(want, rel=1e-9, abs=1e-15)
+        strided = np.repeat(q, 2, axis=0)[::2]  # not C-contiguous: checked by numpy, same verdict
+        if finite and deviation <= 2e-12:
+            assert robot.check_configurations(strided)[0] is strided
+            assert robot.check_configurations(q)[0] is q
+        elif not finite:
+            with pytest.raises(InvalidValueError):
+                robot.check_configurations(q)
+            with pytest.raises(InvalidValueError):
+                robot.check_configurations(strided)
+
+
 # -- item 5 (issue): random configurations do not depend on N ---------------------------------------
 
 @pytest.mark.parametrize("name", ["talos", "panda", "kin_joints"])

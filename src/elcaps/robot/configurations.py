@@ -7,8 +7,10 @@ so that the one-configuration check stays a few plain-Python operations.
 
 from __future__ import annotations
 
+import functools
 import math
 
+import numba as nb
 import numpy as np
 import pinocchio as pin
 
@@ -117,6 +119,10 @@ def check_configurations(q: object, nq: int, robot_name: str, groups: list[UnitG
         raise InvalidValueError(
             "q", q, f"a configuration of {nq} values (nq of {robot_name}), as ({nq},) "
             f"or (N, {nq}) for N configurations", shown=got)
+    if len(arr) > 1 and arr.flags.c_contiguous:  # a batch: one compiled pass decides the common case
+        finite, deviation = scan_batch(arr, *_bounds(tuple((sl.start, sl.stop) for sl in slices)))
+        if finite and deviation <= UNIT_EXACT:
+            return arr, single
     values: list[float] | None
     if len(arr) == 1:  # one configuration: plain Python floats are cheaper than numpy calls
         values = arr[0].tolist()
@@ -133,6 +139,32 @@ def check_configurations(q: object, nq: int, robot_name: str, groups: list[UnitG
     if slices:
         arr = _normalised(arr, single, values, groups, slices)
     return arr, single
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def scan_batch(arr, starts, stops):
+    """(whether every value of ``arr`` (N, nq) C-contiguous is finite, the largest |norm² - 1| of
+    its unit-norm groups ``arr[:, starts[g]:stops[g]]``) in one pass. ``x - x`` is NaN exactly when
+    ``x`` is not finite, and their sum cannot overflow (a plain sum of huge values can)."""
+    n, nq = arr.shape
+    finite = True
+    deviation = 0.0
+    flat = arr.reshape(n * nq)
+    for j in range(n * nq):  # an and-reduction, which LLVM vectorises (a float sum it may not reorder)
+        finite &= (flat[j] - flat[j]) == 0.0
+    for k in range(n):
+        for g in range(starts.shape[0]):
+            total = 0.0
+            for j in range(starts[g], stops[g]):
+                total += arr[k, j] * arr[k, j]
+            deviation = max(deviation, abs(total - 1.0))
+    return finite, deviation
+
+
+@functools.lru_cache(maxsize=64)
+def _bounds(spans: tuple[tuple[int, int], ...]) -> tuple[np.ndarray, np.ndarray]:
+    """(starts, stops) (G,) int64 of the unit-norm groups, for :func:`scan_batch`."""
+    return (np.array([a for a, _ in spans], dtype=np.int64), np.array([b for _, b in spans], dtype=np.int64))
 
 
 def _numeric(q: object, nq: int, robot_name: str) -> np.ndarray:

@@ -141,3 +141,21 @@ def test_always_overlapping_pairs_names_a_grown_pair(ur5):
     assert not any(mesh[:, [tuple(p) for p in grown.pairs].index(n)].any() for n in names)
     with pytest.raises(InvalidValueError, match="mesh_hits"):
         always_overlapping_pairs(ur5, grown, Q, mesh[:, :-1])
+
+
+@pytest.mark.slow
+def test_so101_capsule_fit_keeps_the_jaw_off_the_wrist():
+    """A robot nobody tuned for (so101, no SRDF): before the finer sweep grid its capsule fit overlapped
+    wrist and moving jaw in every configuration and rejected every configuration free on the meshes."""
+    robot = load_robot(example_robot_data_robots() / "so_arm_description/urdf/so101.urdf")
+    body = fit(robot, shapes="capsule")
+    pairs = [tuple(p) for p in body.pairs]
+    Q = robot.random_configurations(SAMPLES, seed=SEED)
+    mesh = MeshOracle(robot, pairs).collisions(Q)
+    assert always_overlapping_pairs(robot, body, Q, mesh) == []
+    hit = checker_distances(robot, body, Q, cutoff=1e-3) <= 0.0
+    assert not np.any(mesh & ~hit), "a mesh collision missed by the shapes"
+    jaw = pairs.index(("wrist_link", "moving_jaw_so101_v1_link"))
+    free = ~mesh.any(axis=1)
+    assert hit[free, jaw].mean() < 0.02  # 0 of 867 at seed 0 (elcaps validate --samples 1000)
+    assert hit[free].any(axis=1).mean() < 0.2  # 7.6 % at seed 0

@@ -292,7 +292,7 @@ def swept_separators(robot: Any, pairs: Sequence[tuple[str, str]], slack: float 
                 verts[link] = hull_vertices(np.asarray(robot.vertices(link), dtype=np.float64))
         Q, step = grid
         sweeps = _sweeps(robot, a, b, joints, Q, step, verts, (True, True), slack, reach)
-        usable = [sw for sw in sweeps if sw[1] is not None and sw[1].rows is not None]
+        usable = _usable(sweeps)
         if not usable:  # the pad of a coarse grid can be all that keeps a separator out: sample finer
             finer = [(_finer_steps(sw[1], len(joints), _span(robot, joints), slack) if sw[1] is not None else None)
                      for sw in sweeps]
@@ -300,21 +300,25 @@ def swept_separators(robot: Any, pairs: Sequence[tuple[str, str]], slack: float 
                 fine = _joint_grid(robot, joints, max(f for f in finer if f is not None))
                 if fine is not None:
                     Q, step = fine
-                    redo = tuple(f is not None for f in finer)
-                    sweeps = _sweeps(robot, a, b, joints, Q, step, verts, redo, slack, reach)
-                    usable = [sw for sw in sweeps if sw[1] is not None and sw[1].rows is not None]
+                    redo = (finer[0] is not None, finer[1] is not None)
+                    usable = _usable(_sweeps(robot, a, b, joints, Q, step, verts, redo, slack, reach))
         if not usable:
             middle = _middle_separator(robot, a, b, joints, verts, slack, reach) if len(joints) == 2 else None
             if middle is not None:
                 out[(a, b)] = (Q, middle)
             continue
-        (fixed, moving), best = max(usable, key=lambda sw: sw[1].gap)
-        row_f, rows_m = best.rows
+        (fixed, moving), (row_f, rows_m), _ = max(usable, key=lambda sw: sw[2])
         rows_m = _reduce_swept(verts[moving], rows_m)
         if len(rows_m) == 0 or row_f[3] < float((verts[fixed] @ row_f[:3]).max()):
             continue
         out[(a, b)] = (Q, {fixed: row_f[None, :], moving: rows_m})
     return out
+
+
+def _usable(sweeps: list[tuple[tuple[str, str], Sweep | None]]
+            ) -> list[tuple[tuple[str, str], tuple[np.ndarray, np.ndarray], float]]:
+    """The sweeps that gave a separator: ``[((fixed, moving), (row of fixed, rows of moving), gap)]``."""
+    return [(pair, sw.rows, sw.gap) for pair, sw in sweeps if sw is not None and sw.rows is not None]
 
 
 def _span(robot: Any, joints: Sequence[int]) -> float:

@@ -14,10 +14,14 @@ Flat layout (``G`` geometries, ``V`` hull vertices in all):
 - ``joint`` (G,) int64: Pinocchio joint index of each geometry (0 = the universe);
 - ``center`` (G, 3), ``radius`` (G,): a bounding sphere of each hull, joint frame;
 - ``geometry_ids`` (G,) int64: index of each geometry in ``robot.collision_model.geometryObjects``;
-- ``neighbors`` (E,) int64, ``neighbor_offsets`` (V + 1,) int64: the vertices sharing a hull edge
-  (of qhull's triangulated facets) with vertex ``i`` are ``neighbors[neighbor_offsets[i]:
+- ``neighbors`` (E + 96 G,) int64, ``neighbor_offsets`` (V + 1,) int64: the vertices sharing a hull
+  edge (of qhull's triangulated facets) with vertex ``i`` are ``neighbors[neighbor_offsets[i]:
   neighbor_offsets[i + 1]]`` (global rows of ``vertices``). Hulls of fewer than
   :data:`MIN_CLIMB` vertices, and flat ones, get no neighbours: their support scans every vertex.
+  After the E neighbour entries, each geometry ``g`` has its **support directory**,
+  ``neighbors[E + 96 g : E + 96 (g + 1)]`` (``E = neighbor_offsets[V]``): the vertex of greatest
+  support in each of the 96 cell-centre directions of a cube map (6 faces × 4 × 4 cells,
+  :func:`directory_directions`), where a support's hill climb starts (:func:`elcaps.check.exact.kernels.hull_support`).
 """
 
 from __future__ import annotations
@@ -30,8 +34,27 @@ from scipy.spatial import ConvexHull, QhullError
 
 from ...robot.model import Robot
 from ...robot.primitives import geometry_vertices
+from .kernels import CELLS as DIRECTORY_CELLS
+from .kernels import DIRECTORY as DIRECTORY_SIZE
 
 MIN_CLIMB = 24  # hulls with at least this many vertices are searched by hill climbing
+
+
+def directory_directions() -> np.ndarray:
+    """(96, 3) the unit cell-centre directions of the support directory, in its lookup's order: face
+    ``2 axis + (0 if positive else 1)``, then the cell of the other two coordinates (in increasing axis
+    order) over the dominant one's magnitude, 4 cells of [-1, 1] each."""
+    centres = -1.0 + (2.0 * np.arange(DIRECTORY_CELLS) + 1.0) / DIRECTORY_CELLS
+    out = []
+    for axis in range(3):
+        others = [a for a in range(3) if a != axis]
+        for sign in (1.0, -1.0):
+            for u in centres:
+                for v in centres:
+                    d = np.zeros(3)
+                    d[axis], d[others[0]], d[others[1]] = sign, u, v
+                    out.append(d / np.linalg.norm(d))
+    return np.array(out)
 
 
 @dataclass(frozen=True, eq=False)
@@ -131,6 +154,9 @@ def build_hulls(robot: Robot) -> Hulls:
     offsets[1:] = np.cumsum([len(b) for b in blocks])
     nbr_offsets = np.zeros(base + 1, dtype=np.int64)
     nbr_offsets[1:] = np.cumsum([len(g) for g in nbrs])
+    directions = directory_directions()
+    directory = [offsets[g] + np.argmax(b @ directions.T, axis=0) for g, b in enumerate(blocks)]
+    nbrs.extend(directory)
     return Hulls(
         vertices=np.ascontiguousarray(np.vstack(blocks)) if blocks else np.zeros((0, 3)),
         offsets=offsets,
@@ -155,4 +181,5 @@ def coal_hulls(hulls: Hulls) -> list[coal.Convex]:
     return [coal_convex(hulls.hull_vertices(g)) for g in range(hulls.n_geometries)]
 
 
-__all__ = ["MIN_CLIMB", "Hulls", "build_hulls", "coal_convex", "coal_hulls", "hull_graph", "hull_points"]
+__all__ = ["DIRECTORY_SIZE", "MIN_CLIMB", "Hulls", "build_hulls", "coal_convex", "coal_hulls", "directory_directions",
+           "hull_graph", "hull_points"]

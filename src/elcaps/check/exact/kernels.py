@@ -38,12 +38,14 @@ from ...kernel_memory import NO_REFCOUNT
 from ...robot.kinematics import joint_placements_one
 
 CHUNK = 16  # configurations per parallel work item
+CELLS = 4  # cube-map cells per face side of a hull's support directory (hulls.directory_directions)
+DIRECTORY = 6 * CELLS * CELLS  # its entries
 
 
 class HullData(NamedTuple):
     """One posed hull for the generic GJK / EPA: rows ``V[s:e]`` of the packed vertices (joint
-    frame), their neighbour graph ``NB``, ``NO`` (:class:`elcaps.check.exact.hulls.Hulls`), the pose
-    ``M`` (12,)."""
+    frame), their neighbour graph and support directories ``NB``, ``NO``
+    (:class:`elcaps.check.exact.hulls.Hulls`), the pose ``M`` (12,), the packed geometry ``g``."""
 
     V: np.ndarray
     NB: np.ndarray
@@ -51,14 +53,43 @@ class HullData(NamedTuple):
     s: int
     e: int
     M: np.ndarray
+    g: int
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def directory_start(NB, NO, g, s, lx, ly, lz):
+    """The hill climb's start for the local direction ``l``: the vertex the support directory of
+    geometry ``g`` holds for the cube-map cell ``l`` falls in (:func:`elcaps.check.exact.hulls.directory_directions`),
+    or ``s`` for a zero or non-finite direction."""
+    ax, ay, az = abs(lx), abs(ly), abs(lz)
+    if ax >= ay and ax >= az:
+        m, u, v, face = ax, ly, lz, 0
+        if lx < 0.0:
+            face = 1
+    elif ay >= az:
+        m, u, v, face = ay, lx, lz, 2
+        if ly < 0.0:
+            face = 3
+    else:
+        m, u, v, face = az, lx, ly, 4
+        if lz < 0.0:
+            face = 5
+    if not (0.0 < m < np.inf and abs(u) <= m and abs(v) <= m):  # (NaN fails every comparison)
+        return s
+    iu = min(max(int((u / m + 1.0) * (0.5 * CELLS)), 0), CELLS - 1)
+    iv = min(max(int((v / m + 1.0) * (0.5 * CELLS)), 0), CELLS - 1)
+    return NB[NO[NO.shape[0] - 1] + DIRECTORY * g + (face * CELLS + iu) * CELLS + iv]
 
 
 def hull_support(data, mx, my, mz, hint):  # (no annotations: numba matches them against the stub's)
     """World support point of hull ``data`` (:class:`HullData`) in direction ``m``.
 
     A hull whose vertices carry a neighbour graph (``NB[NO[i]:NO[i + 1]]``: the vertices sharing an
-    edge of the hull with vertex ``i``) is searched by steepest ascent from vertex ``hint`` (-1: the
-    first): a vertex no neighbour improves on maximises a linear function over a convex polytope.
+    edge of the hull with vertex ``i``) is searched by steepest ascent from whichever is higher in
+    ``m`` of vertex ``hint`` (-1: none) and the support directory's vertex for ``m``
+    (:func:`directory_start`): a vertex no neighbour improves on maximises a linear function over a
+    convex polytope, so the start changes only the number of steps. (From a random vertex a Talos hull
+    took 49 dot products a support on average, from the directory's 12: throw-away ``climb.py``.)
     Without a graph (small or flat hulls), every vertex is scanned. Returns ``(x, y, z, index)``.
     Registered for :func:`elcaps.geometry.narrowphase.support.support_of` (inlined where called).
     """
@@ -67,10 +98,13 @@ def hull_support(data, mx, my, mz, hint):  # (no annotations: numba matches them
     ly = M[1] * mx + M[4] * my + M[7] * mz
     lz = M[2] * mx + M[5] * my + M[8] * mz
     if NO[s + 1] > NO[s]:
-        bi = hint  # (no conditional expression: numba's IR inlining trips on its phi node)
-        if hint < 0:
-            bi = s
+        bi = directory_start(NB, NO, data.g, s, lx, ly, lz)
         best = V[bi, 0] * lx + V[bi, 1] * ly + V[bi, 2] * lz
+        if hint >= 0:  # (no conditional expression: numba's IR inlining trips on its phi node)
+            h = V[hint, 0] * lx + V[hint, 1] * ly + V[hint, 2] * lz
+            if h > best:
+                best = h
+                bi = hint
         while True:
             cur = bi
             for t in range(NO[cur], NO[cur + 1]):
@@ -111,8 +145,8 @@ def geometry_pair_distance(V, NB, NO, off, center, radius, a, b, Ma, Mb, wa, wb)
     writes world witness points ``wa``, ``wb`` (3,)."""
     cax, cay, caz = _center(center[a], Ma)
     cbx, cby, cbz = _center(center[b], Mb)
-    da = HullData(V, NB, NO, off[a], off[a + 1], Ma)
-    db = HullData(V, NB, NO, off[b], off[b + 1], Mb)
+    da = HullData(V, NB, NO, off[a], off[a + 1], Ma, a)
+    db = HullData(V, NB, NO, off[b], off[b + 1], Mb, b)
     intersecting, d, _ = gjk_distance(da, db, cbx - cax, cby - cay, cbz - caz, wa, wb)
     if not intersecting:
         return d
@@ -140,8 +174,8 @@ def hull_pair_near(V, NB, NO, off, center, radius, a, b, Ma, Mb, margin, cdir, c
     rr = radius[a] + radius[b] + margin
     if dx * dx + dy * dy + dz * dz > rr * rr:
         return False
-    da = HullData(V, NB, NO, off[a], off[a + 1], Ma)
-    db = HullData(V, NB, NO, off[b], off[b + 1], Mb)
+    da = HullData(V, NB, NO, off[a], off[a + 1], Ma, a)
+    db = HullData(V, NB, NO, off[b], off[b + 1], Mb, b)
     ha = chint[0]
     hb = chint[1]
     lx, ly, lz = cdir[0], cdir[1], cdir[2]

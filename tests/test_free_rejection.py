@@ -159,3 +159,24 @@ def test_so101_capsule_fit_keeps_the_jaw_off_the_wrist():
     free = ~mesh.any(axis=1)
     assert hit[free, jaw].mean() < 0.02  # 0 of 867 at seed 0 (elcaps validate --samples 1000)
     assert hit[free].any(axis=1).mean() < 0.2  # 7.6 % at seed 0
+
+
+def test_validate_says_how_often_an_always_overlapping_pairs_hulls_intersect():
+    """``validate``'s always-overlapping rows carry the share of the hull-distance configurations in which
+    the pair's convex hulls intersect (coal's hull distances, counted here independently), merged over
+    shards. romeo_small's elbow and wrist-yaw links: hulls that intersect at every joint value, which no
+    shapes containing the hulls can keep apart."""
+    from elcaps.validation.validate import validate_models
+
+    robot = load_robot(example_robot_data_robots() / "romeo_description/urdf/romeo_small.urdf")
+    spheres = fit(robot, shapes="sphere", max_shapes=1, max_overshoot=None)
+    Q = robot.random_configurations(40, seed=SEED)
+    result = validate_models(robot, {"spheres": spheres}, distance_samples=20, configurations=Q, shard_size=15,
+                             switched_off=False)
+    rows = {tuple(r["pair"]): r["hulls_intersect"] for r in result.fits["spheres"].always_overlapping}
+    assert rows[("LElbowYawLink", "LWristYawLink")] == 1.0
+    assert 0.0 < max(v for v in rows.values() if v < 1.0)  # some intersect in part of the configurations only
+    pairs = [tuple(p) for p in spheres.pairs]
+    hull = MeshOracle(robot, pairs).hull_distances(Q[:20]) < 0.0
+    for pair, share in rows.items():
+        assert share == pytest.approx(hull[:, pairs.index(pair)].mean())

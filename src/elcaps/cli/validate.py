@@ -155,8 +155,12 @@ def free_rejection_lines(result) -> list[str]:
                    + _by(f.free_rejection_pairs))
         if f.always_overlapping:
             out.append(f"  shapes overlapping in every configuration while the meshes never collide ({name}): "
-                       + ", ".join(f"{a}–{b} ({100 * r['overlap']:.0f} %)" for r in f.always_overlapping
-                                   for a, b in [r["pair"]]))
+                       + ", ".join(f"{a}–{b} ({100 * r['overlap']:.0f} %{_hulls_note(r, result)})"
+                                   for r in f.always_overlapping for a, b in [r["pair"]]))
+            if any((r.get("hulls_intersect") or 0.0) >= 0.99 for r in f.always_overlapping):
+                out.append("  where the convex hulls intersect in every configuration too, no shapes that contain the "
+                           "hulls can keep the pair apart, nor can --exact hulls: shapes fitted with --cover mesh need "
+                           "not contain them, and --exact meshes decides on the meshes themselves")
         if f.exact is not None:
             out.append(f"free rejection, {name} + exact tier ({f.exact}): {f.exact_free_rejected} of "
                        f"{f.free_configs} ({100 * f.exact_free_rejection:.1f} %)" + _by(f.exact_free_rejection_pairs)
@@ -164,6 +168,14 @@ def free_rejection_lines(result) -> list[str]:
                        + (f" ({f.exact_coal_tolerance} more where coal calls meshes colliding whose hulls are "
                           f"< 1e-5 m apart: coal's tolerance)" if f.exact_coal_tolerance else ""))
     return out
+
+
+def _hulls_note(row: dict, result) -> str:
+    """"; convex hulls intersect in … of the N configurations with hull distances" for an always-overlapping pair."""
+    share = row.get("hulls_intersect")
+    if share is None:
+        return ""
+    return f"; convex hulls intersect in {100 * share:.0f} % of the {result.distance_samples} with hull distances"
 
 
 def _by(rows) -> str:

@@ -143,6 +143,7 @@ def measure(s: Setup, Q: np.ndarray, start: int = 0, progress: bool = False) -> 
         mesh_d = s.oracle.mesh_distances(Q[:k_mesh], bar.update)
     _timed(out, "time.mesh_distances", t0)
     out["mesh_hits"] = np.array([mesh_hit.sum()], dtype=np.int64)
+    out["hull_intersect"] = (hull_d < 0.0).sum(axis=0).astype(np.int64).reshape(len(s.pairs))  # per pair
     shape_any = np.zeros((n, len(s.bodies)), dtype=bool)
     for f, (name, body) in enumerate(s.bodies.items()):
         t0 = time.perf_counter()
@@ -267,7 +268,11 @@ def assemble(s: Setup, merged: Piece, elapsed: float = 0.0, shard_size: int | No
         if name in s.fit_seconds:
             secs = {"fit": s.fit_seconds[name], **secs}
         share = merged[f"{name}.shape_hits"] / samples
-        always = [{"pair": list(s.pairs[i]), "overlap": float(share[i])}
+        # with the share of the hull-distance configurations in which the pair's convex hulls intersect:
+        # where that is all of them, no shapes containing the hulls (nor exact="hulls") can keep it apart
+        hulls = merged["hull_intersect"] / s.m_dist if s.m_dist else np.full(len(s.pairs), np.nan)
+        always = [{"pair": list(s.pairs[i]), "overlap": float(share[i]),
+                   "hulls_intersect": None if np.isnan(hulls[i]) else float(hulls[i])}
                   for i in np.argsort(-share, kind="stable") if share[i] >= 0.99 and never[i]]
         free, rejected = (int(v) for v in merged[f"{name}.free"])
         tier: dict[str, Any] = {}

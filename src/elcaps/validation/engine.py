@@ -270,7 +270,8 @@ def assemble(s: Setup, merged: Piece, elapsed: float = 0.0, shard_size: int | No
         share = merged[f"{name}.shape_hits"] / samples
         # with the share of the hull-distance configurations in which the pair's convex hulls intersect:
         # where that is all of them, no shapes containing the hulls (nor exact="hulls") can keep it apart
-        hulls = merged["hull_intersect"] / s.m_dist if s.m_dist else np.full(len(s.pairs), np.nan)
+        counted = merged.get("hull_intersect")  # (absent from the pieces of a checkpoint written before it)
+        hulls = counted / s.m_dist if s.m_dist and counted is not None else np.full(len(s.pairs), np.nan)
         always = [{"pair": list(s.pairs[i]), "overlap": float(share[i]),
                    "hulls_intersect": None if np.isnan(hulls[i]) else float(hulls[i])}
                   for i in np.argsort(-share, kind="stable") if share[i] >= 0.99 and never[i]]

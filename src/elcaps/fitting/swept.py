@@ -294,7 +294,8 @@ def swept_separators(robot: Any, pairs: Sequence[tuple[str, str]], slack: float 
         sweeps = _sweeps(robot, a, b, joints, Q, step, verts, (True, True), slack, reach)
         usable = _usable(sweeps)
         if not usable:  # the pad of a coarse grid can be all that keeps a separator out: sample finer
-            finer = [(_finer_steps(sw[1], len(joints), _span(robot, joints), slack) if sw[1] is not None else None)
+            span = step * (SWEEP_STEPS[len(joints)] - 1)  # the largest joint range the grid covers
+            finer = [(_finer_steps(sw[1], len(joints), span, slack) if sw[1] is not None else None)
                      for sw in sweeps]
             if any(f is not None for f in finer):
                 fine = _joint_grid(robot, joints, max(f for f in finer if f is not None))
@@ -319,18 +320,6 @@ def _usable(sweeps: list[tuple[tuple[str, str], Sweep | None]]
             ) -> list[tuple[tuple[str, str], tuple[np.ndarray, np.ndarray], float]]:
     """The sweeps that gave a separator: ``[((fixed, moving), (row of fixed, rows of moving), gap)]``."""
     return [(pair, sw.rows, sw.gap) for pair, sw in sweeps if sw is not None and sw.rows is not None]
-
-
-def _span(robot: Any, joints: Sequence[int]) -> float:
-    """The largest range of ``joints`` (radians) as :func:`_joint_grid` samples it."""
-    m = robot.model
-    spans = []
-    for j in joints:
-        i = m.joints[j].idx_q
-        lo, hi = float(robot.lower[i]), float(robot.upper[i])
-        full = m.joints[j].nq == 2 or not (np.isfinite(lo) and np.isfinite(hi))
-        spans.append(2.0 * np.pi if full else hi - lo)
-    return max(spans)
 
 
 def _sweeps(robot: Any, a: str, b: str, joints: Sequence[int], Q: np.ndarray, step: float,

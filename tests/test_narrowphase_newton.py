@@ -52,7 +52,7 @@ def test_newton_equals_gjk_and_is_certified(kind_b, scale):
         a, b, ka, pa, kb, pb, (ok, nx, ny, nz, sa, act_a, sb, act_b) = _random_pair(kind_b, rng, scale, 1.5)
         if not ok:
             continue
-        r = newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b, False)
+        r = newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b, False, False)
         if not r[0]:
             continue
         certified += 1
@@ -70,6 +70,31 @@ def test_newton_equals_gjk_and_is_certified(kind_b, scale):
 
 
 @pytest.mark.parametrize("scale", [0.001, 0.1, 1.0])
+@pytest.mark.parametrize("kind_b", ["capsule", "ellipsoid", "elliptical_capsule"])
+def test_newton_apart_only_stops_at_a_certified_separation(kind_b, scale):
+    """``apart_only`` (the collision test's Newton): whenever it says apart, GJK says so too and its
+    value is a positive lower bound of GJK's distance, in at most the full solve's iterations; it says
+    apart wherever the full solve certifies a distance, and never where the shapes overlap."""
+    rng = np.random.default_rng(int(scale * 1000) + 3 * CODE[kind_b])
+    apart = 0
+    for spread in (1.5, 0.7):
+        for _ in range(150):
+            _a, _b, ka, pa, kb, pb, (ok, nx, ny, nz, sa, act_a, sb, act_b) = _random_pair(kind_b, rng, scale, spread)
+            if not ok:
+                continue
+            ref = _gjk_value(ka, pa, kb, pb)
+            quick = newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b, False, True)
+            full = newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b, False, False)
+            if quick[0]:
+                apart += 1
+                assert ref > 0.0 and 0.0 < quick[1] <= ref + 1e-12 * max(scale, 1.0)
+                assert quick[8] <= full[8]
+            if full[0]:
+                assert quick[0]
+    assert apart >= 50
+
+
+@pytest.mark.parametrize("scale", [0.001, 0.1, 1.0])
 @pytest.mark.parametrize("kind_b", ["sphere", "capsule", "ellipsoid", "elliptical_capsule"])
 def test_newton_penetration_equals_epa_and_is_certified(kind_b, scale):
     """Overlapping pairs: where signed Newton certifies, it equals EPA (within the separated pairs'
@@ -82,7 +107,7 @@ def test_newton_penetration_equals_epa_and_is_certified(kind_b, scale):
         if not ok or ref >= 0.0:
             continue
         penetrating += 1
-        r = newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b, True)
+        r = newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b, True, False)
         if not r[0]:
             continue
         certified += 1

@@ -576,19 +576,26 @@ def config_in_collision(q, i, kin, shapes, sp, n_round, first, scratch):
     everything is posed at once and every pair tested in one pass. The round-pair distances are those of
     :func:`config_distances`, bit for bit (the lead pair's, in its root's frame, only up to rounding:
     it can add an overlap by a few ulps, the world-frame test that follows never misses one).
-    The caller has tested the lead pair already (:func:`in_collision_range`, the packed single call).
+    The caller has tested the lead pair already (:func:`in_collision_range`, the packed single call). A
+    round lead pair is tested again here, in the world frame (a few nanoseconds, and verdicts bit for bit
+    those of the distances); a general one is not: its verdict in its root's frame stands (the costliest
+    test of a configuration it leaves clear: on the Talos auto fit, whose lead pair is clear in 10 % of
+    random configurations, 0.5 µs of their 3 µs). The two frames' verdicts differ only where the signed
+    distance is within rounding of 0 (about 1e-16 m), far inside the nanometre every fitted shape is
+    grown by (:data:`elcaps.fitting.fit.ROUNDING_MARGIN`).
     """
     oMi, world, seg, gather, rdist, done = (scratch.oMi, scratch.world, scratch.seg, scratch.gather, scratch.buffer,
                                             scratch.done)
     sp_a, sp_b, static = sp.a, sp.b, sp.static
+    g0 = n_round + 1 if first.lead[0] != 0 and first.lead[2] >= n_round else n_round  # (general lead: done)
     for s in range(shapes.joint.shape[0]):
         done[s] = 0.0  # world params of general shapes: computed when a pair needs them
     if first.joint.shape[0] == 0:  # one pass: every joint and shape, then every pair
         _pose(q, i, kin, shapes, oMi, world, seg, True)
         if _round_overlap(seg, sp_a, sp_b, static, 0, n_round, gather, rdist):
             return True
-        return n_round < sp_a.shape[0] and _general_overlap(n_round, sp_a.shape[0], oMi, shapes, sp, seg, world,
-                                                            done, gather, rdist)
+        return g0 < sp_a.shape[0] and _general_overlap(g0, sp_a.shape[0], oMi, shapes, sp, seg, world, done, gather,
+                                                       rdist)
     # (bool(...), int(...): flags and indices typed as values, not literals, so that one compiled
     # specialisation of each callee serves both phases)
     joint_placements_one(q, i, kin.parent, kin.code, kin.idx_q, kin.placement, kin.axis, oMi, first.joint,
@@ -600,8 +607,8 @@ def config_in_collision(q, i, kin, shapes, sp, n_round, first, scratch):
     for k in range(k1):
         if rdist[k] < 0.0:
             return True
-    g1 = min(n_round + FIRST_GENERAL, sp_a.shape[0])
-    if g1 > n_round and _general_overlap(n_round, g1, oMi, shapes, sp, seg, world, done, gather, rdist):
+    g1 = min(n_round + FIRST_GENERAL, sp_a.shape[0])  # (the general pairs ``first`` poses for)
+    if g1 > g0 and _general_overlap(g0, g1, oMi, shapes, sp, seg, world, done, gather, rdist):
         return True
     joint_placements_one(q, i, kin.parent, kin.code, kin.idx_q, kin.placement, kin.axis, oMi, first.joint,
                          bool(False))  # noqa: UP018

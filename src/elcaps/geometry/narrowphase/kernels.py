@@ -149,7 +149,7 @@ def newton_value(pa, pb):
     ok, nx, ny, nz, sa, act_a, sb, act_b = axis_start(pa, pb)
     if not ok:
         return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    r = newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b, bool(True))  # noqa: UP018
+    r = newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b, bool(True), bool(False))  # noqa: UP018
     if not r[0]:
         r = newton_flat_caps(pa, pb, bool(True))  # noqa: UP018
     return r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7]
@@ -318,7 +318,7 @@ def general_value_bounded(kind_a, pa, kind_b, pb, bound) -> float:
                 low = separation_bound(qa, qb, nx, ny, nz)
                 if low > bound:
                     return low
-            r = newton_distance(qa, qb, nx, ny, nz, sa, act_a, sb, act_b, bool(True))  # noqa: UP018
+            r = newton_distance(qa, qb, nx, ny, nz, sa, act_a, sb, act_b, bool(True), bool(False))  # noqa: UP018
             if r[0]:
                 return r[1]
             r = newton_flat_caps(qa, qb, bool(True))  # noqa: UP018
@@ -350,9 +350,9 @@ def overlap_fast(kind_a, pa, kind_b, pb) -> bool:
     In order: a point of A's axis (closest to B's axis) strictly inside B, the converse, or their
     midpoint inside both ⇒ overlap; the separation along the axes' closest-point direction ``n`` ≥ 0
     ⇒ no overlap; B's support point along ``-n`` strictly inside A, or A's along ``n`` inside B ⇒
-    overlap; a certified Newton distance (:mod:`.newton`) ⇒ no overlap; a support point of Newton's last
-    iterate strictly inside the other shape ⇒ overlap; otherwise :func:`overlap` (GJK with early
-    exit).
+    overlap; a Newton iterate (:mod:`.newton`, ``apart_only``: it stops at the first) whose separation
+    is positive ⇒ no overlap; a support point of Newton's last iterate strictly inside the other
+    shape ⇒ overlap; otherwise :func:`overlap` (GJK with early exit).
     """
     p0x, p0y, p0z, d1x, d1y, d1z = axis_segment(pa)
     q0x, q0y, q0z, d2x, d2y, d2z = axis_segment(pb)
@@ -379,7 +379,7 @@ def overlap_fast(kind_a, pa, kind_b, pb) -> bool:
         if _inside(pb, sx, sy, sz):
             return True
         r = newton_distance(pa, pb, nx, ny, nz, 2.0 * s - 1.0, 0.0 < s < 1.0, 1.0 - 2.0 * t,
-                            0.0 < t < 1.0, bool(False))  # noqa: UP018
+                            0.0 < t < 1.0, bool(False), bool(True))  # noqa: UP018
         if r[0]:
             return False
         # Newton's last support points: one strictly inside the other shape ⇒ overlap

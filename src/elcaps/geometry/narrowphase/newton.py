@@ -140,7 +140,7 @@ def _apply(nx, ny, nz, sa, act_a, sb, act_b, hla, hlb, a1, a2, wa_, wb_, t1x, t1
 
 
 @njit(cache=True, error_model="numpy")
-def newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b, signed):
+def newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b, signed, apart_only):
     """Certified distance of separated shapes A, B (16,) from a start direction ``n`` (A → B).
 
     ``sa`` / ``sb``: start segment parameters in [−1, 1] (A's witness ``c_A + h_A s_a z_A``, B's
@@ -149,6 +149,12 @@ def newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b, signed):
     witnesses lie in A and B, ``|w_B − w_A| = distance`` and ``distance − L(n) ≤ NEWTON_TOL``.
     When not ``ok`` the last support points are returned (distance 0): on overlapping shapes
     Newton moves towards the penetration witnesses, which often lie inside the other shape.
+
+    ``apart_only`` (a collision test's question, "are they apart?"): return ``ok`` as soon as an
+    iterate's ``L(n) > 0`` certifies that they are, with ``L(n)`` as the distance (a lower bound,
+    not converged) and that iterate's support points. On the Talos auto fit's lead pair
+    (torso_2–arm_right_2), 3,000 random configurations: where it is apart, 1.2 iterations instead of
+    3.8 on average (at most 2 instead of 10).
 
     ``signed``: overlapping shapes too. Newton then maximises ``L`` past zero (the multiplier ``λ``
     negative), and returns ``ok`` with the signed distance ``L(n) < 0`` (a lower bound: the depth is
@@ -204,8 +210,8 @@ def newton_distance(pa, pb, nx, ny, nz, sa, act_a, sb, act_b, signed):
         vx, vy, vz = wbx - wax, wby - way, wbz - waz
         u = math.sqrt(vx * vx + vy * vy + vz * vz)
         low = nx * dx + ny * dy + nz * dz - hla * abs(l2a) - hlb * abs(l2b) - siga - sigb
-        if low > 0.0 and u - low <= NEWTON_TOL:
-            return True, u, wax, way, waz, wbx, wby, wbz, it
+        if low > 0.0 and (apart_only or u - low <= NEWTON_TOL):
+            return True, low if apart_only else u, wax, way, waz, wbx, wby, wbz, it
         if signed and low < 0.0 and last_step < PEN_STEP:
             lower = depth_lower_bound(pa, pb, nx, ny, nz, csa, csb)
             if lower >= 0.0 and -low - lower <= NEWTON_TOL:
@@ -354,7 +360,7 @@ def newton_flat_caps(pa, pb, signed):
         g = 1.0 if zx * dx + zy * dy + zz * dz >= 0.0 else -1.0
         # (bool(False), not False: a literal would compile newton_distance a second time)
         no = bool(False)  # noqa: UP018
-        r = newton_distance(pa, pb, g * zx, g * zy, g * zz, 0.0, no, 0.0, no, signed)
+        r = newton_distance(pa, pb, g * zx, g * zy, g * zz, 0.0, no, 0.0, no, signed, no)
         if r[0]:
             return r
     return r

@@ -70,7 +70,8 @@ def run_benchmark(robot: Robot, capsules: BodyModel, shapes: BodyModel | None = 
     -------
     dict with ``robot``, ``pairs`` (active link pairs), ``shape_pairs``, ``samples``, ``threads``,
     ``rows``: a list of ``{name, us_per_config (wall), ratio_to_elcaps, cpu_us_per_config (process
-    CPU time, all threads), configs}``, ``comparisons`` (coal / elcaps per elcaps row, see
+    CPU time, all threads: not reliable on threaded rows that run for milliseconds, see
+    docs/performance.md), configs}``, ``comparisons`` (coal / elcaps per elcaps row, see
     :func:`elcaps.tools.bench_rows.model_rows`) and ``checks``.
     """
     for name, value in (("samples", samples), ("slow_samples", slow_samples),

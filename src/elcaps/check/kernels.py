@@ -580,8 +580,8 @@ def config_in_collision(q, i, kin, shapes, sp, n_round, first, scratch):
     round lead pair is tested again here, in the world frame (a few nanoseconds, and verdicts bit for bit
     those of the distances); a general one is not: its verdict in its root's frame stands (the costliest
     test of a configuration it leaves clear: on the Talos auto fit, whose lead pair is clear in 10 % of
-    random configurations, its ``overlap_fast`` alone took 0.67 µs there, against 0.19 µs where it
-    overlaps). The two frames' verdicts differ only where the signed
+    random configurations, its ``overlap_fast`` alone takes 0.39 µs there (0.67 µs before Newton's
+    ``apart_only``), against 0.19 µs where it overlaps). The two frames' verdicts differ only where the signed
     distance is within rounding of 0 (about 1e-16 m), far inside the nanometre every fitted shape is
     grown by (:data:`elcaps.fitting.fit.ROUNDING_MARGIN`).
     """

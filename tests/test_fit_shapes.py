@@ -333,3 +333,20 @@ def test_frame_from_axis_batches_like_single_axes():
         assert np.linalg.det(frame) > 0
         if np.linalg.norm(axis) > 0:
             np.testing.assert_allclose(frame[:, 2], axis / np.linalg.norm(axis), atol=1e-15)
+
+
+@pytest.mark.parametrize("link", ["panda_link5", "panda_link6"])
+def test_a_tighter_tolerance_never_fits_looser(load_cached, link):
+    # panda's forearm and wrist: at 5 mm the cells' shapes could not keep the tolerance's support
+    # half-spaces, the first split that did not help stopped the link, and it kept 2 shapes that
+    # overshot 27 mm where 10 mm gave 5 shapes and 16 mm
+    pts = np.asarray(load_cached("panda").vertices(link))
+    worst = {}
+    for tol in (0.01, 0.005):
+        shapes = fit_link_shapes(pts, KINDS, max_overshoot=tol, max_shapes=8)
+        covered = np.zeros(len(pts), dtype=bool)
+        for s in shapes:
+            covered |= s.contains(pts)
+        assert bool(np.all(covered))
+        worst[tol] = max(overshoot(s, pts) for s in shapes)
+    assert worst[0.005] <= worst[0.01] + 1e-3

@@ -12,7 +12,10 @@ so and the link has fewer than ``max_shapes`` shapes. Candidate cuts are normal 
 two main principal axes through its middle (plus, for a cell crossing a clearance half-space,
 cuts parallel to it); the cells' shapes are fitted to stay within the tolerance (support
 half-spaces of weight :data:`TOLERANCE_WEIGHT` in :data:`TOLERANCE_DIRECTIONS` directions). A
-cut is kept if it removes clearance violation, or lowers the worst overshoot by at least 1 mm.
+cut is kept if it removes clearance violation, or lowers the worst overshoot by at least 1 mm;
+where no cut does with the cells fitted to the tolerance, the cuts are fitted again to 2 and 4
+times the tolerance and then to none (a tolerance tighter than the cells can keep used to stop
+the split at once: panda's forearm got 2 shapes overshooting 27 mm at 5 mm, 5 and 16 mm at 10 mm).
 """
 
 from __future__ import annotations
@@ -137,13 +140,12 @@ def tolerance_planes(hull: np.ndarray, tol: float, n: int = TOLERANCE_DIRECTIONS
     return weight * np.column_stack([dirs, (dirs @ hull.T).max(axis=1) + tol])
 
 
-def _split(cell: Cell, link_hull: np.ndarray, kinds: Sequence[str], planes: np.ndarray | None,
-           max_overshoot: float) -> tuple[Cell, Cell] | None:
+def _best_cut(cell: Cell, link_hull: np.ndarray, kinds: Sequence[str], planes: np.ndarray | None,
+              fit_planes: np.ndarray | None, max_overshoot: float
+              ) -> tuple[tuple[float, float, float], Cell, Cell] | None:
+    """The best of :func:`_candidates`' cuts of ``cell``, its cells' shapes fitted to ``fit_planes``:
+    (score, cell, cell), the score (half-space violation, worst overshoot, volume) least first."""
     best: tuple[tuple[float, float, float], Cell, Cell] | None = None
-    fit_planes = planes
-    if np.isfinite(max_overshoot):  # the cells' shapes are fitted to keep within the tolerance
-        tp = tolerance_planes(link_hull, 0.9 * max_overshoot)
-        fit_planes = tp if planes is None or len(planes) == 0 else np.vstack([planes, tp])
     for normal, offset in _candidates(cell, planes):
         parts = clip(cell.points, normal, offset)
         if parts is None:
@@ -158,15 +160,34 @@ def _split(cell: Cell, link_hull: np.ndarray, kinds: Sequence[str], planes: np.n
                  sum(c.shape.volume for c in cells))
         if best is None or score < best[0]:
             best = (score, cells[0], cells[1])
-    if best is None:
-        return None
-    (viol, worst, _), a, b = best
+    return best
+
+
+def _split(cell: Cell, link_hull: np.ndarray, kinds: Sequence[str], planes: np.ndarray | None,
+           max_overshoot: float) -> tuple[Cell, Cell] | None:
+    """Two cells replacing ``cell``, or None where no cut helps.
+
+    The cells' shapes are fitted to keep within the tolerance (:func:`tolerance_planes`), and, where
+    that finds no cut that helps, as plain least-volume shapes: a tolerance tighter than the cells
+    can keep (their support half-spaces only weigh against volume) would otherwise stop the split
+    at once, and a tighter ``max_overshoot`` would fit looser than a looser one.
+    """
+    variants = [planes]
+    if np.isfinite(max_overshoot):  # the cells' shapes are fitted to keep within the tolerance
+        for f in (4.0, 2.0, 0.9):
+            tp = tolerance_planes(link_hull, f * max_overshoot)
+            variants.insert(0, tp if planes is None or len(planes) == 0 else np.vstack([planes, tp]))
     parent = (cell.violation if cell.violation > VIOLATION_TOL else 0.0, max(cell.overshoot, max_overshoot),
               cell.shape.volume)
-    if viol < parent[0] - VIOLATION_TOL:
-        return a, b
-    if viol <= parent[0] + VIOLATION_TOL and worst < parent[1] - 1e-3:
-        return a, b
+    for fit_planes in variants:
+        best = _best_cut(cell, link_hull, kinds, planes, fit_planes, max_overshoot)
+        if best is None:
+            return None
+        (viol, worst, _), a, b = best
+        if viol < parent[0] - VIOLATION_TOL:
+            return a, b
+        if viol <= parent[0] + VIOLATION_TOL and worst < parent[1] - 1e-3:
+            return a, b
     return None
 
 

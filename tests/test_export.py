@@ -42,9 +42,13 @@ def _fitted(mode: str):
 def _link_pair_min(robot, gm, q, pairs, link_of):
     """(N, P) coal distances through Pinocchio, the smallest over each link pair's geometries."""
     data, gd = robot.model.createData(), pin.GeometryData(gm)
-    for req in gd.distanceRequests:  # coal's GJK to near machine precision (its default stops at 1e-6)
-        req.gjk_tolerance, req.gjk_max_iterations = 1e-13, 1000
-        req.epa_tolerance, req.epa_max_iterations = 1e-13, 1000
+    # coal's GJK well below the checks' 1e-6 m (its default stops at 1e-6), but not at 1e-13: there, warm
+    # started from the previous configuration, it returned 0.0 for shapes 0.52 m apart (the 66-shape panda
+    # model, panda_link2_2–panda_link5_0, configuration 18 of seed 13; 6 such zeros in 300 configurations,
+    # none at 1e-8 … 1e-12): coal is wrong there, not the export
+    for req in gd.distanceRequests:
+        req.gjk_tolerance, req.gjk_max_iterations = 1e-10, 1000
+        req.epa_tolerance, req.epa_max_iterations = 1e-10, 1000
     col = {frozenset(p): k for k, p in enumerate(pairs)}
     out = np.full((len(q), len(pairs)), np.inf)
     for n, qk in enumerate(q):

@@ -201,8 +201,18 @@ def panda():
 
 def test_refinement_keeps_enclosure_and_cuts_false_positives(panda):
     base = fit(panda)
-    refined = fit(panda, refine=2)
-    assert refined.fit["refine"]["rounds"] == 2 and refined.fit["refine"]["pairs_separated"][0] > 0
+    refined = fit(panda, refine=3)
+    info = refined.fit["refine"]
+    # one count per model (after 0 … 3 rounds), each on configurations of its own; the fewest is kept.
+    # Here the third round made it worse (17 against 35 pairs when written), so the model is round two's
+    assert info["rounds"] == 3 and len(info["pairs_separated"]) == 4 and info["pairs_separated"][0] > 0
+    assert info["kept_round"] == int(np.argmin(info["pairs_separated"]))
+    if info["kept_round"] < 3:
+        earlier = fit(panda, refine=info["kept_round"])
+        def rows(body):
+            return [(e.link, e.shape.to_dict()) for e in body.shapes]
+
+        assert rows(refined) == rows(earlier)
     assert refined.pairs == base.pairs
     rng = np.random.default_rng(1)
     for link in panda.links:

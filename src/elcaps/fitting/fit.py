@@ -177,7 +177,11 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
         round samples ``refine_samples`` seeded configurations, finds the active pairs whose
         shapes collide while their convex hulls are apart, gives both links the hulls'
         separating half-space (a few per link after clustering) and refits those links. Fewer
-        false positives for more shapes and fitting time; enclosure is unchanged.
+        false positives for more shapes and fitting time; enclosure is unchanged. The last
+        round's model is sampled once more on configurations of its own, and the model returned
+        is the one (after 0 … ``refine`` rounds) with the fewest such pairs on its own sample
+        (``fit["refine"]["pairs_separated"]``, one count per model; ``"kept_round"``): a round's
+        half-spaces can make the refitted shapes collide elsewhere.
     refine_samples : configurations per refinement round (default 300).
     separate : give the active pairs that one or two joints move relative to each other the
         separating half-spaces that hold in every configuration
@@ -291,14 +295,21 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
         return out
 
     separate_overlapping()
-    rounds = []
-    for r in range(refine_v):
+    rounds: list[int] = []  # [r]: false positives of the model after r rounds, on configurations of seed + r
+    states: list[dict[str, list[Shape]]] = []
+
+    def sampled(r: int) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
         body = _body(robot, links, results, active)
         Q = robot.random_configurations(samples_v, seed=REFINE_SEED + r)
         new = sampled_planes(robot, body, active, Q)
         # cover="mesh": and half-spaces between the meshes where the hulls overlap
         new_mesh = mesh_sampled_planes(robot, body, active, Q) if cover_v == "mesh" else {}
+        states.append(dict(results))
         rounds.append(int(sum(len(v) for v in new.values()) + sum(len(v) for v in new_mesh.values())) // 2)
+        return new, new_mesh
+
+    for r in range(refine_v):
+        new, new_mesh = sampled(r)
         if not new and not new_mesh:
             break
         raw.update(merge_raw(raw, new))
@@ -310,6 +321,13 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
             bar.refresh()
         results.update(zip(todo, fit_links(todo, link_planes), strict=True))
         separate_overlapping()
+    kept = len(rounds) - 1  # rounds applied to the model returned (a round that found nothing ends them)
+    if refine_v and rounds[-1] > 0:
+        # the last refit on configurations of its own, then the round that separates least: a round's
+        # half-spaces can make the refitted shapes collide elsewhere (docs/fitting.md)
+        sampled(len(rounds))
+        kept = int(np.argmin(rounds))
+        results.update(states[kept])
     if bar is not None:
         bar.close()
     entries = [LinkShape(link, shape) for link in links for shape in results[link]]
@@ -320,6 +338,6 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
                 "cover": cover_v, "version": FIT_VERSION}
     if refine_v:
         settings["refine"] = {"rounds": refine_v, "samples": samples_v, "seed": REFINE_SEED,
-                              "pairs_separated": rounds}
+                              "pairs_separated": rounds, "kept_round": kept}
     body = BodyModel(robot=robot.name, urdf=urdf_reference(robot), shapes=entries, pairs=active, fit=settings)
     return body.stamped(robot) if hasattr(robot, "geometry_identity") else body

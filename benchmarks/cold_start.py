@@ -26,6 +26,7 @@ second process on the same folder.
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import resource
@@ -181,25 +182,26 @@ def after_warmup(robot: str) -> None:
 
 
 def main(argv: list[str] | None = None) -> None:
-    args = list(argv if argv is not None else sys.argv[1:])
-    repeat = 1
-    if "--repeat" in args:
-        i = args.index("--repeat")
-        repeat = int(args[i + 1])
-        del args[i:i + 2]
-    wheel = None
-    if "--wheel" in args:
-        i = args.index("--wheel")
-        wheel = os.path.abspath(args[i + 1])
-        del args[i:i + 2]
-    if args[:1] == ["--demo"]:
-        demo(args[1] if len(args) > 1 else "talos", repeat, wheel)
-        return
-    if args[:1] == ["--warmup"]:
-        after_warmup(args[1] if len(args) > 1 else "panda")
-        return
-    for robot in args or ["panda"]:
-        steps(robot, repeat, wheel)
+    parser = argparse.ArgumentParser(prog="cold_start.py", description=__doc__.split("\n\n")[0])
+    mode = parser.add_mutually_exclusive_group()
+    mode.add_argument("--demo", action="store_true", help="time the whole `elcaps demo` (default robot: talos)")
+    mode.add_argument("--warmup", action="store_true", help="`elcaps warmup` from an empty cache, then the steps")
+    parser.add_argument("--repeat", type=int, default=1, metavar="N", help="runs per measurement, best kept")
+    parser.add_argument("--wheel", metavar="WHEEL", help="each cold run a fresh install of this wheel")
+    parser.add_argument("robots", nargs="*", metavar="ROBOT", help="known robot name or URDF path (default: panda)")
+    args = parser.parse_args(argv)
+    if args.repeat < 1:
+        parser.error(f"--repeat: expected an integer >= 1, got {args.repeat}")
+    wheel = os.path.abspath(args.wheel) if args.wheel else None
+    if (args.demo or args.warmup) and len(args.robots) > 1:
+        parser.error("--demo and --warmup take one ROBOT")
+    if args.demo:
+        demo(args.robots[0] if args.robots else "talos", args.repeat, wheel)
+    elif args.warmup:
+        after_warmup(args.robots[0] if args.robots else "panda")
+    else:
+        for robot in args.robots or ["panda"]:
+            steps(robot, args.repeat, wheel)
 
 
 if __name__ == "__main__":

@@ -296,7 +296,7 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
 
     separate_overlapping()
     rounds: list[int] = []  # [r]: false positives of the model after r rounds, on configurations of seed + r
-    states: list[dict[str, list[Shape]]] = []
+    states: list[tuple[dict[str, list[Shape]], set[tuple[str, str]]]] = []  # (shapes, separated pairs)
 
     def sampled(r: int) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
         body = _body(robot, links, results, active)
@@ -304,7 +304,7 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
         new = sampled_planes(robot, body, active, Q)
         # cover="mesh": and half-spaces between the meshes where the hulls overlap
         new_mesh = mesh_sampled_planes(robot, body, active, Q) if cover_v == "mesh" else {}
-        states.append(dict(results))
+        states.append((dict(results), set(used)))
         rounds.append(int(sum(len(v) for v in new.values()) + sum(len(v) for v in new_mesh.values())) // 2)
         return new, new_mesh
 
@@ -327,7 +327,9 @@ def fit(robot: Any, shapes: str | Mapping[str, str] = "auto", margin: float = 0.
         # half-spaces can make the refitted shapes collide elsewhere (docs/fitting.md)
         sampled(len(rounds))
         kept = int(np.argmin(rounds))
-        results.update(states[kept])
+        results.update(states[kept][0])
+        used.clear()
+        used.update(states[kept][1])
     if bar is not None:
         bar.close()
     entries = [LinkShape(link, shape) for link in links for shape in results[link]]

@@ -167,8 +167,9 @@ def _split(cell: Cell, link_hull: np.ndarray, kinds: Sequence[str], planes: np.n
            max_overshoot: float) -> tuple[Cell, Cell] | None:
     """Two cells replacing ``cell``, or None where no cut helps.
 
-    The cells' shapes are fitted to keep within the tolerance (:func:`tolerance_planes`), and, where
-    that finds no cut that helps, as plain least-volume shapes: a tolerance tighter than the cells
+    The cells' shapes are fitted to keep within 0.9 times the tolerance (:func:`tolerance_planes`), and,
+    where that finds no cut that helps, within 2 and 4 times it, then as plain least-volume shapes: a
+    tolerance tighter than the cells
     can keep (their support half-spaces only weigh against volume) would otherwise stop the split
     at once, and a tighter ``max_overshoot`` would fit looser than a looser one.
     """

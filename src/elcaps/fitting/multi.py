@@ -169,9 +169,9 @@ def _split(cell: Cell, link_hull: np.ndarray, kinds: Sequence[str], planes: np.n
 
     The cells' shapes are fitted to keep within 0.9 times the tolerance (:func:`tolerance_planes`), and,
     where that finds no cut that helps, within 2 and 4 times it, then as plain least-volume shapes: a
-    tolerance tighter than the cells
-    can keep (their support half-spaces only weigh against volume) would otherwise stop the split
-    at once, and a tighter ``max_overshoot`` would fit looser than a looser one.
+    tolerance tighter than the cells can keep (their support half-spaces only weigh against volume)
+    would otherwise stop the split at once, and a tighter ``max_overshoot`` would fit looser than a
+    looser one.
     """
     variants = [planes]
     if np.isfinite(max_overshoot):  # the cells' shapes are fitted to keep within the tolerance

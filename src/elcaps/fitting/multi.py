@@ -39,6 +39,7 @@ TOLERANCE_WEIGHT = 0.1
 
 
 VIOLATION_TOL = 1e-4  # metres of half-space violation regarded as none
+TOLERANCE_FACTORS = (0.9, 2.0, 4.0)  # the cells' shapes keep within these times max_overshoot, in turn (_split)
 
 
 @dataclass(eq=False)
@@ -173,14 +174,16 @@ def _split(cell: Cell, link_hull: np.ndarray, kinds: Sequence[str], planes: np.n
     would otherwise stop the split at once, and a tighter ``max_overshoot`` would fit looser than a
     looser one.
     """
-    variants = [planes]
-    if np.isfinite(max_overshoot):  # the cells' shapes are fitted to keep within the tolerance
-        for f in (4.0, 2.0, 0.9):
-            tp = tolerance_planes(link_hull, f * max_overshoot)
-            variants.insert(0, tp if planes is None or len(planes) == 0 else np.vstack([planes, tp]))
+
+    def with_tolerance(f: float) -> np.ndarray:
+        tp = tolerance_planes(link_hull, f * max_overshoot)
+        return tp if planes is None or len(planes) == 0 else np.vstack([planes, tp])
+
+    factors = TOLERANCE_FACTORS if np.isfinite(max_overshoot) else ()
     parent = (cell.violation if cell.violation > VIOLATION_TOL else 0.0, max(cell.overshoot, max_overshoot),
               cell.shape.volume)
-    for fit_planes in variants:
+    for f in (*factors, None):  # None: no tolerance, the plain least-volume cells
+        fit_planes = planes if f is None else with_tolerance(f)
         best = _best_cut(cell, link_hull, kinds, planes, fit_planes, max_overshoot)
         if best is None:
             return None

@@ -3,11 +3,23 @@
 from __future__ import annotations
 
 import functools
+import os
 from pathlib import Path
 
 import pytest
 
 DATA = Path(__file__).parent / "data"
+MAX_WORKERS = 4  # pytest-xdist workers for `-n auto` (pyproject addopts): each holds its own fits and robots
+
+
+def pytest_xdist_auto_num_workers(config) -> int:
+    """Workers for ``-n auto``: one per core, at most :data:`MAX_WORKERS` (memory, and the numba threads
+    that every worker's batched kernels start); ``PYTEST_XDIST_AUTO_NUM_WORKERS`` overrides it."""
+    given = os.environ.get("PYTEST_XDIST_AUTO_NUM_WORKERS")
+    if given:
+        return int(given)
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    return max(1, min(MAX_WORKERS, cores))
 
 
 @functools.cache

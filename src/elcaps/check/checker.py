@@ -147,8 +147,8 @@ class Checker:
     def _distances(self, q: np.ndarray, cutoff: float | None) -> np.ndarray:
         use_cutoff = cutoff is not None
         c = _check_cutoff(cutoff) if use_cutoff else 0.0
-        if self.exact_tier is None and type(q) is np.ndarray and q.dtype is _F64 and q.flags.c_contiguous:
-            # one configuration or a small batch: validated inside the packed kernel (check/packed.py)
+        if self.exact_tier is None and type(q) is np.ndarray and q.dtype is _F64 and q.flags.carray:
+            # one configuration or a small batch, validated in the packed kernel; carray: C, aligned, writable
             Q1 = q.reshape(1, -1) if q.ndim == 1 else q
             if Q1.ndim == 2 and Q1.shape[0] <= SERIAL_MAX:
                 fast = np.empty((Q1.shape[0], self._n_pairs))
@@ -195,7 +195,7 @@ class Checker:
         return self._in_collision(q)
 
     def _in_collision(self, q: np.ndarray) -> bool | np.ndarray:
-        if self.exact_tier is None and type(q) is np.ndarray and q.dtype is _F64 and q.flags.c_contiguous:
+        if self.exact_tier is None and type(q) is np.ndarray and q.dtype is _F64 and q.flags.carray:
             Q1 = q.reshape(1, -1) if q.ndim == 1 else q
             if Q1.ndim == 2 and Q1.shape[0] <= SERIAL_MAX:
                 hit = np.empty(Q1.shape[0], dtype=np.bool_)
@@ -259,12 +259,12 @@ class Checker:
         return out
 
     def _shapes_in_collision(self, Q: np.ndarray) -> np.ndarray:
-        out = np.empty(Q.shape[0], dtype=np.bool_)
-        plan = self.plan
-        args = (Q, plan.kin, plan.shapes, plan.collision_pairs, plan.n_round, self.method == "paper", plan.first, out)
+        """``(N,)`` bools of the shapes for validated ``Q (N, nq)``: small batches through the packed kernel."""
+        out, plan, paper = np.empty(Q.shape[0], dtype=np.bool_), self.plan, self.method == "paper"
         if Q.shape[0] <= SERIAL_MAX:
-            batch.in_collision_serial(*args)
+            (packed.packed_in_collision_paper if paper else packed.packed_in_collision)(Q, self._packed(), False, out)
         else:
+            args = (Q, plan.kin, plan.shapes, plan.collision_pairs, plan.n_round, paper, plan.first, out)
             with numba.parallel_chunksize(1):
                 batch.in_collision_batch(*args, batch.chunk_size(Q.shape[0], numba.get_num_threads(), batch.IC_CHUNK))
         return out

@@ -771,19 +771,6 @@ def _in_collision_batch_paper(q, kin, shapes, sp, out, chunk):
             out[k] = config_in_collision_paper(q, k, kin, shapes, sp, scratch)
 
 
-@nb.njit(cache=True)
-def _in_collision_serial(q, kin, shapes, sp, n_round, first, out):
-    in_collision_range(q, 0, q.shape[0], kin, shapes, sp, n_round, first,
-                       _scratch(kin, shapes, n_round, max(n_round, sp.a.shape[0])), out)
-
-
-@nb.njit(cache=True)
-def _in_collision_serial_paper(q, kin, shapes, sp, out):
-    scratch = _scratch(kin, shapes, 0, 0)
-    for k in range(q.shape[0]):
-        out[k] = config_in_collision_paper(q, k, kin, shapes, sp, scratch)
-
-
 def in_collision_batch(q: np.ndarray, kin: tuple, shapes: tuple, sp: tuple, n_round: int, paper: bool,
                        first: tuple, out: np.ndarray, chunk: int = CHUNK) -> None:
     """``out (N,)`` bools for ``q (N, nq)`` (parallel over chunks of ``chunk`` configurations).
@@ -792,15 +779,6 @@ def in_collision_batch(q: np.ndarray, kin: tuple, shapes: tuple, sp: tuple, n_ro
         _in_collision_batch_paper(q, kin, shapes, sp, out, chunk)
     else:
         _in_collision_batch(q, kin, shapes, sp, n_round, first, out, chunk)
-
-
-def in_collision_serial(q: np.ndarray, kin: tuple, shapes: tuple, sp: tuple, n_round: int, paper: bool,
-                        first: tuple, out: np.ndarray) -> None:
-    """Same as :func:`in_collision_batch` on the calling thread."""
-    if paper:
-        _in_collision_serial_paper(q, kin, shapes, sp, out)
-    else:
-        _in_collision_serial(q, kin, shapes, sp, n_round, first, out)
 
 
 @nb.njit(cache=True)

@@ -70,9 +70,10 @@ def single_kernel(paper: bool, which: str, large: bool = False) -> Any:
 
 
 def _one_configuration(q: Any) -> np.ndarray:
-    """``q`` as a (1, nq) view if it is a float64 C-contiguous 1-D array, else ``TypeError``."""
-    if type(q) is not np.ndarray or q.ndim != 1 or q.dtype != np.float64 or not q.flags.c_contiguous:
-        raise TypeError("one configuration: a float64 C-contiguous (nq,) array")
+    """``q`` as a (1, nq) view if it is a float64 1-D ``carray`` (C-contiguous, aligned, writable: numba types
+    the others apart and would compile the kernel again), else ``TypeError``."""
+    if type(q) is not np.ndarray or q.ndim != 1 or q.dtype != np.float64 or not q.flags.carray:
+        raise TypeError("one configuration: a writable float64 C-contiguous (nq,) array")
     return q.reshape(1, -1)
 
 

@@ -107,7 +107,9 @@ def check_configurations(q: object, nq: int, robot_name: str, groups: list[UnitG
     ``groups`` are :func:`unit_groups` of the model and ``slices`` their slices (precomputed).
     """
     if type(q) is np.ndarray and q.dtype == np.float64:
-        arr = q
+        # numba types a read-only or unaligned array apart: passed on, it would compile every kernel it
+        # reaches once more (tens of seconds; the wheel ships the writable, aligned signatures), so copy it
+        arr = q if q.flags.writeable and q.flags.aligned else q.copy()
     else:
         arr = _numeric(q, nq, robot_name)
     single = arr.ndim == 1

@@ -124,6 +124,13 @@ def _steps(robot_name: str) -> dict[str, tuple[str, Callable[[dict[str, Any]], N
         for batch in (s["Q"][0], s["Q"][:4], s["Q"][:256]):
             checker.in_collision(batch)
 
+    def frames(s: dict[str, Any]) -> None:  # the workspace's wrist cells (paper.workspace_grid)
+        from ..robot.kinematics import compile_kinematics
+
+        model = s["robot"].model
+        fid = max(range(model.nframes), key=lambda i: model.frames[i].parentJoint)  # a frame the joints move
+        compile_kinematics(model, [model.frames[fid].parentJoint]).frame_placements(model, s["Q"][:4], [fid])
+
     def exact_tier(mode: str) -> Callable[[dict[str, Any]], None]:
         return lambda s: checks(s, s["body"], exact=mode)
 
@@ -133,16 +140,17 @@ def _steps(robot_name: str) -> dict[str, tuple[str, Callable[[dict[str, Any]], N
                         checker_auto),
             "kinds": ("Checker on each shape kind (" + ", ".join(SHAPE_KINDS) + ")", checker_kinds),
             "paper": ("Checker(method='paper')", checker_paper),
+            "frames": ("frame placements (workspace)", frames),
             "hulls": ("exact tier on hulls", exact_tier("hulls")),
             "meshes": ("exact tier on meshes", exact_tier("meshes"))}
 
 
-EVERY_STEP = ("load", "fit", "checker", "kinds", "paper", "hulls", "meshes")
+EVERY_STEP = ("load", "fit", "checker", "kinds", "paper", "frames", "hulls", "meshes")
 # Two halves of the steps that compile about equally long, for two processes with caches of their
 # own (elcaps.cli.kernel_cache): the fitter, the checker and the meshes tier (about 230 + 40 s on the
 # 2-core sandbox); the hulls tier on the shipped model (about 250 s, the checker's kernels it reaches
-# included). Together they cover EVERY_STEP.
-PARTS = (("load", "fit", "checker", "kinds", "paper", "meshes"), ("load", "shipped", "hulls"))
+# included) and the workspace's frame placements (a few seconds). Together they cover EVERY_STEP.
+PARTS = (("load", "fit", "checker", "kinds", "paper", "meshes"), ("load", "shipped", "hulls", "frames"))
 
 
 def warmup(robot: str = "panda", say: Callable[[str], None] | None = None, part: int | None = None) -> dict[str, Any]:

@@ -55,7 +55,7 @@ def _equal(a: object, b: object) -> bool:
 VARIANTS = {"read-only": _frozen, "lists": lambda Q: Q.tolist(), "Fortran-ordered": np.asfortranarray}
 
 
-@pytest.mark.parametrize("exact", [None, "hulls"])
+@pytest.mark.parametrize("exact", [None, "hulls", "meshes"])
 @pytest.mark.parametrize("variant", list(VARIANTS))
 def test_other_configuration_arrays_compile_nothing(variant, exact, load_cached):
     robot = load_cached("panda")

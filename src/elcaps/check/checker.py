@@ -90,6 +90,7 @@ class Checker:
         self._distances_into: Callable[..., int] = self._bind_single
         self._blob = _EMPTY(0)
         self._n_pairs = len(self.pairs)
+        self._many = packed.packed_in_collision_paper if method == "paper" else packed.packed_in_collision
         self.exact_tier: ExactTier | None = ExactTier(robot, self.pairs, mode=exact) if exact else None
         if self.exact_tier is not None:  # single calls take the general path, without raising on the way
             self._collide = self._distances_into = single.general_path
@@ -199,8 +200,7 @@ class Checker:
             Q1 = q.reshape(1, -1) if q.ndim == 1 else q
             if Q1.ndim == 2 and Q1.shape[0] <= SERIAL_MAX:
                 hit = np.empty(Q1.shape[0], dtype=np.bool_)
-                many = packed.packed_in_collision_paper if self.method == "paper" else packed.packed_in_collision
-                if not many(Q1, self._packed(), True, hit):  # validated inside the packed kernel
+                if not self._many(Q1, self._packed(), True, hit):  # validated inside the packed kernel
                     return bool(hit[0]) if q.ndim == 1 else hit
         Q, single = self.robot.check_configurations(q)
         Q = np.ascontiguousarray(Q)
@@ -262,7 +262,7 @@ class Checker:
         """``(N,)`` bools of the shapes for validated ``Q (N, nq)``: small batches through the packed kernel."""
         out, plan, paper = np.empty(Q.shape[0], dtype=np.bool_), self.plan, self.method == "paper"
         if Q.shape[0] <= SERIAL_MAX:
-            (packed.packed_in_collision_paper if paper else packed.packed_in_collision)(Q, self._packed(), False, out)
+            self._many(Q, self._packed(), False, out)
         else:
             args = (Q, plan.kin, plan.shapes, plan.collision_pairs, plan.n_round, paper, plan.first, out)
             with numba.parallel_chunksize(1):
